@@ -1,0 +1,26 @@
+"""Packaging for WTSJ-on-Spark: the ``wtsj_core`` and ``jobs`` packages and the ``wtsj`` CLI."""
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+HERE = Path(__file__).parent
+
+# Runtime dependencies, pinned; tasks.py installs requirements.txt (the same pins plus test tools).
+INSTALL_REQUIRES = [
+    "numpy==2.4.6",
+    "numba==0.68.1",
+    "llvmlite==0.50.0",
+    "matplotlib==3.11.2",
+]
+
+setup(
+    name="wtsj-on-spark",
+    version="0.1.0",
+    description="Warping time series join (l-epsilon-join) of motion capture libraries on Spark",
+    long_description=(HERE / "README.md").read_text(encoding="utf-8"),
+    long_description_content_type="text/markdown",
+    python_requires=">=3.11,<3.12",
+    packages=find_packages(include=["wtsj_core", "wtsj_core.*", "jobs", "jobs.*"]),
+    install_requires=INSTALL_REQUIRES,
+    entry_points={"console_scripts": ["wtsj=jobs.cli:main"]},
+)

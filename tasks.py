@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""Project tasks: set up the pinned virtual environment, then run the demo job or the tests.
+
+Usage::
+
+    python3 tasks.py demo     # set up .venv, run the main job on the bundled sample library
+    python3 tasks.py test     # set up .venv, run the whole test suite
+    python3 tasks.py setup    # only set up .venv
+
+Only the Python standard library is used here, so it runs on a fresh machine with Python 3.11.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+STAMP = VENV / ".installed-requirements"
+INPUTS = ("requirements.txt", "setup.py")
+
+
+def _venv_python() -> Path:
+    return VENV / "bin" / "python"
+
+
+def _inputs_digest() -> str:
+    digest = hashlib.sha256()
+    for name in INPUTS:
+        digest.update((ROOT / name).read_bytes())
+    return digest.hexdigest()
+
+
+def setup_env() -> Path:
+    """Create ``.venv`` and install the pinned requirements once per change of them."""
+    if sys.version_info[:2] != (3, 11):
+        sys.exit(f"tasks.py: Python 3.11 is required, this is {sys.version.split()[0]}")
+    if not _venv_python().exists():
+        print("tasks.py: creating .venv", flush=True)
+        venv.EnvBuilder(with_pip=True).create(VENV)
+    digest = _inputs_digest()
+    if not STAMP.exists() or STAMP.read_text() != digest:
+        py = str(_venv_python())
+        pip = [py, "-m", "pip", "install", "--disable-pip-version-check", "-q"]
+        print("tasks.py: installing pinned requirements into .venv", flush=True)
+        subprocess.run(pip + ["-r", str(ROOT / "requirements.txt")], check=True)
+        subprocess.run(pip + ["--no-deps", "--no-build-isolation", "-e", str(ROOT)], check=True)
+        STAMP.write_text(digest)
+    return _venv_python()
+
+
+def run_demo(py: Path, extra: list[str]) -> int:
+    """Run the main job on the bundled sample library and print its summary."""
+    return subprocess.call([str(py), "-m", "jobs.cli", "demo", *extra], cwd=ROOT)
+
+
+def run_tests(py: Path, extra: list[str]) -> int:
+    """Run pytest; 'no tests collected' (exit 5) counts as a failure."""
+    code = subprocess.call([str(py), "-m", "pytest", *extra], cwd=ROOT)
+    if code == 5:
+        print("tasks.py: pytest collected no tests; treating that as a failure", file=sys.stderr)
+        return 1
+    return code
+
+
+def main(argv: list[str]) -> int:
+    if not argv or argv[0] not in {"demo", "test", "setup"}:
+        print(__doc__)
+        return 2
+    py = setup_env()
+    if argv[0] == "setup":
+        return 0
+    os.environ.setdefault("PYTHONHASHSEED", "0")
+    runner = run_demo if argv[0] == "demo" else run_tests
+    return runner(py, argv[1:])
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
