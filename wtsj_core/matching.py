@@ -1,0 +1,79 @@
+"""The epsilon-matching matrix: ``M[i, j] = 1`` iff ``||P[i] - Q[j]||_2 <= eps``.
+
+The exact test is the squared distance summed in float64 in feature order, compared with
+``eps**2``. The fast path computes ``|p|^2 + |q|^2 - 2 p.q`` with BLAS and re-checks exactly every
+entry whose value lies within a rounding-error band of the threshold, so its answer is the exact one.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .validation import check_eps, check_pair
+
+# Rounding error of |p|^2 + |q|^2 - 2 p.q is below ~(d + 3) * 2^-53 * (|p|^2 + |q|^2); this band
+# is ~1000x wider for d = 30, so every entry outside it is decided correctly by the BLAS value.
+_RELATIVE_BAND = 1e-12
+_ROW_CHUNK = 512
+
+
+@numba.njit(cache=True)
+def _squared_distance(P, i, Q, j):
+    total = 0.0
+    for k in range(P.shape[1]):
+        diff = P[i, k] - Q[j, k]
+        total += diff * diff
+    return total
+
+
+@numba.njit(cache=True)
+def _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps2, out):
+    # G holds p.q for rows row0 .. row0 + G.shape[0] - 1.
+    rows, cols = G.shape
+    for r in range(rows):
+        i = row0 + r
+        pn = p_norms[i]
+        for j in range(cols):
+            scale = pn + q_norms[j]
+            d2 = scale - 2.0 * G[r, j]
+            band = _RELATIVE_BAND * scale + 1e-300
+            if d2 < eps2 - band:
+                out[i, j] = 1
+            elif d2 > eps2 + band:
+                out[i, j] = 0
+            else:
+                out[i, j] = 1 if _squared_distance(P, i, Q, j) <= eps2 else 0
+
+
+def matching_matrix(P, Q, eps) -> np.ndarray:
+    """Compute the epsilon-matching matrix of two sequences.
+
+    Parameters
+    ----------
+    P : array_like
+        ``(m, d)`` frames (rows of the matrix); 1-D means ``d = 1``.
+    Q : array_like
+        ``(n, d)`` frames (columns of the matrix).
+    eps : float
+        Matching threshold, ``>= 0``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(m, n)`` uint8 array of 0/1 (one byte per entry: 25 MB for 5,000 x 5,000).
+    """
+    P, Q = check_pair(P, Q)
+    eps = check_eps(eps)
+    return _matching_matrix_checked(P, Q, eps)
+
+
+def _matching_matrix_checked(P: np.ndarray, Q: np.ndarray, eps: float) -> np.ndarray:
+    m, n = P.shape[0], Q.shape[0]
+    out = np.empty((m, n), dtype=np.uint8)
+    p_norms = np.einsum("ij,ij->i", P, P)
+    q_norms = np.einsum("ij,ij->i", Q, Q)
+    QT = np.ascontiguousarray(Q.T)
+    for row0 in range(0, m, _ROW_CHUNK):
+        G = P[row0 : row0 + _ROW_CHUNK] @ QT
+        _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps * eps, out)
+    return out

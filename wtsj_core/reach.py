@@ -1,0 +1,81 @@
+"""Forward reach bounds: for every node, the largest row and column any of its successors reaches.
+
+A node v can lie on an l-connection that starts at open node a only if
+``max_row[v] >= a.i + l - 1`` and ``max_col[v] >= a.j + l - 1``; refinement uses this to drop
+floods (and sky-list entries) that can no longer reach score l. Dropping is safe: whatever a
+dropped open node dominates fails the same test.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def _reach_bounds(A):
+    h, w = A.shape
+    max_row = np.full((h, w), -1, dtype=np.int32)
+    max_col = np.full((h, w), -1, dtype=np.int32)
+    for i in range(h - 1, -1, -1):
+        for j in range(w - 1, -1, -1):
+            if not A[i, j]:
+                continue
+            best_i = i
+            best_j = j
+            if i + 1 < h and A[i + 1, j]:
+                best_i = max(best_i, max_row[i + 1, j])
+                best_j = max(best_j, max_col[i + 1, j])
+            if j + 1 < w and A[i, j + 1]:
+                best_i = max(best_i, max_row[i, j + 1])
+                best_j = max(best_j, max_col[i, j + 1])
+            if i + 1 < h and j + 1 < w and A[i + 1, j + 1]:
+                best_i = max(best_i, max_row[i + 1, j + 1])
+                best_j = max(best_j, max_col[i + 1, j + 1])
+            max_row[i, j] = best_i
+            max_col[i, j] = best_j
+    return max_row, max_col
+
+
+@numba.njit(cache=True)
+def _is_closed(A, i, j):
+    h, w = A.shape
+    if i + 1 < h and A[i + 1, j]:
+        return False
+    if j + 1 < w and A[i, j + 1]:
+        return False
+    if i + 1 < h and j + 1 < w and A[i + 1, j + 1]:
+        return False
+    return True
+
+
+@numba.njit(cache=True)
+def _is_open(A, i, j):
+    if i > 0 and A[i - 1, j]:
+        return False
+    if j > 0 and A[i, j - 1]:
+        return False
+    if i > 0 and j > 0 and A[i - 1, j - 1]:
+        return False
+    return True
+
+
+@numba.njit(cache=True)
+def _startable_open_nodes(A, l, max_row, max_col):
+    # Open nodes that can start an l-connection, sorted by (i + j, i).
+    h, w = A.shape
+    count = 0
+    for i in range(max(0, h - l + 1)):
+        for j in range(max(0, w - l + 1)):
+            if A[i, j] and _is_open(A, i, j) and max_row[i, j] >= i + l - 1 and max_col[i, j] >= j + l - 1:
+                count += 1
+    nodes = np.empty((count, 2), dtype=np.int64)
+    k = 0
+    for s in range(h + w - 1):
+        for i in range(max(0, s - w + 1), min(h, s + 1)):
+            j = s - i
+            if i <= h - l and j <= w - l and A[i, j] and _is_open(A, i, j):
+                if max_row[i, j] >= i + l - 1 and max_col[i, j] >= j + l - 1:
+                    nodes[k, 0] = i
+                    nodes[k, 1] = j
+                    k += 1
+    return nodes
