@@ -1,0 +1,82 @@
+"""Slow, obviously correct reference implementations that the fast paths are tested against."""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+
+def naive_matching_matrix(P, Q, eps):
+    """Matching matrix by the definition: squared distance summed in float64, feature by feature."""
+    P = np.asarray(P, dtype=np.float64).reshape(len(P), -1)
+    Q = np.asarray(Q, dtype=np.float64).reshape(len(Q), -1)
+    M = np.zeros((len(P), len(Q)), dtype=bool)
+    eps2 = float(eps) * float(eps)
+    for i in range(len(P)):
+        for j in range(len(Q)):
+            total = 0.0
+            for k in range(P.shape[1]):
+                diff = float(P[i, k]) - float(Q[j, k])
+                total += diff * diff
+            M[i, j] = total <= eps2
+    return M
+
+
+def _successors(M, i, j):
+    m, n = M.shape
+    for di, dj in ((1, 0), (0, 1), (1, 1)):
+        a, b = i + di, j + dj
+        if a < m and b < n and M[a, b]:
+            yield a, b
+
+
+def _has_predecessor(M, i, j):
+    for di, dj in ((1, 0), (0, 1), (1, 1)):
+        a, b = i - di, j - dj
+        if a >= 0 and b >= 0 and M[a, b]:
+            return True
+    return False
+
+
+def naive_closed_connections(M):
+    """All closed connections (open node -> closed node it reaches) by BFS from every open node."""
+    M = np.asarray(M, dtype=bool)
+    found = set()
+    for i, j in zip(*np.nonzero(M)):
+        if _has_predecessor(M, i, j):
+            continue
+        seen = {(i, j)}
+        queue = deque([(i, j)])
+        while queue:
+            u = queue.popleft()
+            succ = list(_successors(M, *u))
+            if not succ:
+                found.add((int(i), int(u[0]), int(j), int(u[1])))
+            for v in succ:
+                if v not in seen:
+                    seen.add(v)
+                    queue.append(v)
+    return found
+
+
+def dominates(a, b):
+    """True if connection ``a`` = (p0, p1, q0, q1) contains ``b`` on both axes."""
+    return a[0] <= b[0] and a[1] >= b[1] and a[2] <= b[2] and a[3] >= b[3]
+
+
+def naive_maximal(rows):
+    """Rows not dominated by any other (distinct) row, sorted by (p0, q0, p1, q1)."""
+    rows = sorted(set(map(tuple, rows)))
+    keep = [r for r in rows if not any(o != r and dominates(o, r) for o in rows)]
+    return sorted(keep, key=lambda r: (r[0], r[2], r[1], r[3]))
+
+
+def naive_join_matrix(M, l):
+    """Maximal l-connections: closed connections with score >= l, dominated ones dropped."""
+    closed = [c for c in naive_closed_connections(M) if min(c[1] - c[0], c[3] - c[2]) + 1 >= l]
+    return naive_maximal(closed)
+
+
+def naive_l_eps_join(P, Q, eps, l):
+    """Reference l-epsilon-join of two sequences."""
+    return naive_join_matrix(naive_matching_matrix(P, Q, eps), l)
