@@ -1,0 +1,116 @@
+"""The ``wtsj`` command line: join recordings, or run the demo on the bundled sample library."""
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import sys
+import time
+from pathlib import Path
+
+from jobs.config import ConfigError, load_config
+
+EXIT_USAGE = 2
+EXIT_FAILED = 1
+
+
+def _add_join_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", type=Path, help="TOML config (default: conf/default.toml)")
+    parser.add_argument("--eps", type=float, help="matching threshold (config join.eps)")
+    parser.add_argument("-l", "--min-length", dest="l", type=int, help="minimum score (config join.l)")
+    parser.add_argument("--method", choices=["flood", "skywave"], help="refinement (config join.method)")
+    parser.add_argument("--format", choices=["table", "json"], default="table", help="output format")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of the ``wtsj`` command."""
+    parser = argparse.ArgumentParser(
+        prog="wtsj",
+        description="Warping time series join (l-epsilon-join) of motion capture data.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    join = commands.add_parser("join", help="join two AMC recordings and print their maximal l-connections")
+    join.add_argument("p", type=Path, metavar="P.amc", help="first recording (rows)")
+    join.add_argument("q", type=Path, metavar="Q.amc", help="second recording (columns)")
+    join.add_argument("--asf", type=Path, help="skeleton file (default: NN.asf beside each AMC file)")
+    _add_join_options(join)
+    demo = commands.add_parser("demo", help="join every pair of the bundled sample library")
+    demo.add_argument("--library", type=Path, help="library folder (config paths.library)")
+    _add_join_options(demo)
+    return parser
+
+
+def _connection_dicts(connections) -> list[dict]:
+    return [
+        {
+            "p_start": c.p_start, "p_end": c.p_end, "q_start": c.q_start, "q_end": c.q_end,
+            "score": c.score, "time_scale": round(c.time_scale, 4),
+        }
+        for c in connections
+    ]
+
+
+def _print_connections(title: str, connections, fmt: str) -> None:
+    if fmt == "json":
+        print(json.dumps({"pair": title, "connections": _connection_dicts(connections)}))
+        return
+    print(f"{title}: {len(connections)} maximal l-connection(s)")
+    for c in connections:
+        print(f"  P[{c.p_start}:{c.p_end}] ~ Q[{c.q_start}:{c.q_end}]  score {c.score:5d}  time scale {c.time_scale:.3f}")
+
+
+def _run_join(args, config) -> int:
+    from wtsj_core import l_eps_join
+    from wtsj_core.mocap import load_features
+
+    P = load_features(args.p, args.asf)
+    Q = load_features(args.q, args.asf)
+    j = config.join
+    result = l_eps_join(P, Q, j.eps, j.l, method=j.method)
+    _print_connections(f"{args.p.stem} x {args.q.stem}", result, args.format)
+    return 0
+
+
+def _run_demo(args, config) -> int:
+    from wtsj_core import l_eps_join
+    from wtsj_core.mocap import iter_library, load_features
+
+    j = config.join
+    started = time.perf_counter()
+    sequences = {seq_id: load_features(path) for seq_id, path in iter_library(config.library)}
+    if len(sequences) < 2:
+        print(f"wtsj: the library {config.library} holds fewer than two sequences", file=sys.stderr)
+        return EXIT_FAILED
+    if args.format == "table":
+        frames = sum(len(f) for f in sequences.values())
+        print(f"library {config.library}: {len(sequences)} sequences, {frames} frames")
+        print(f"eps {j.eps}, l {j.l}, method {j.method}")
+    connectable = 0
+    for a, b in itertools.combinations(sorted(sequences), 2):
+        result = l_eps_join(sequences[a], sequences[b], j.eps, j.l, method=j.method)
+        connectable += bool(result)
+        _print_connections(f"{a} x {b}", result, args.format)
+    if args.format == "table":
+        pairs = len(sequences) * (len(sequences) - 1) // 2
+        print(f"{connectable} of {pairs} pairs connectable; {time.perf_counter() - started:.2f} s")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the ``wtsj`` command; returns the process exit status."""
+    args = build_parser().parse_args(argv)
+    library = getattr(args, "library", None)
+    try:
+        config = load_config(
+            args.config, eps=args.eps, l=args.l, method=args.method,
+            library=library.resolve() if library else None,
+        )
+        runner = {"join": _run_join, "demo": _run_demo}[args.command]
+        return runner(args, config)
+    except (ConfigError, ValueError, OSError) as exc:
+        print(f"wtsj: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,107 @@
+"""Configuration: TOML files under ``conf/``, validated, with command-line overrides."""
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from wtsj_core.join import METHODS
+
+DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "default.toml"
+
+
+class ConfigError(ValueError):
+    """A configuration file or value is wrong; the message names the key."""
+
+
+@dataclass(frozen=True)
+class JoinConfig:
+    """Parameters of the l-epsilon-join."""
+
+    eps: float
+    l: int
+    delta: float
+    method: str
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole validated configuration."""
+
+    join: JoinConfig
+    library: Path
+    out: Path
+
+
+_SCHEMA = {
+    "join": {"eps": (int, float), "l": (int,), "delta": (int, float), "method": (str,)},
+    "paths": {"library": (str,), "out": (str,)},
+}
+
+
+def load_config(path: str | Path | None = None, **overrides) -> Config:
+    """Read and validate a TOML configuration, then apply non-None overrides.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        TOML file; default ``conf/default.toml``.
+    **overrides
+        ``eps``, ``l``, ``delta``, ``method``, ``library``, ``out``; None means "keep the file's".
+
+    Returns
+    -------
+    Config
+        The validated configuration.
+
+    Raises
+    ------
+    ConfigError
+        Unreadable file, unknown section or key, wrong type, or out-of-range value.
+    """
+    path = Path(path) if path is not None else DEFAULT_CONFIG
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"config file not found: {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    flat = _flatten_checked(raw, path)
+    flat.update({k: v for k, v in overrides.items() if v is not None})
+    return _build(flat, path)
+
+
+def _flatten_checked(raw: dict, path: Path) -> dict:
+    flat = {}
+    for section, values in raw.items():
+        if section not in _SCHEMA:
+            raise ConfigError(f"{path}: unknown section [{section}] (known: {', '.join(_SCHEMA)})")
+        if not isinstance(values, dict):
+            raise ConfigError(f"{path}: [{section}] must be a table")
+        for key, value in values.items():
+            if key not in _SCHEMA[section]:
+                known = ", ".join(_SCHEMA[section])
+                raise ConfigError(f"{path}: unknown key {section}.{key} (known: {known})")
+            types = _SCHEMA[section][key]
+            if isinstance(value, bool) or not isinstance(value, types):
+                raise ConfigError(f"{path}: {section}.{key} has the wrong type ({type(value).__name__})")
+            flat[key] = value
+    missing = [f"{s}.{k}" for s, keys in _SCHEMA.items() for k in keys if k not in flat]
+    if missing:
+        raise ConfigError(f"{path}: missing keys: {', '.join(missing)}")
+    return flat
+
+
+def _build(flat: dict, path: Path) -> Config:
+    eps, l, delta, method = flat["eps"], flat["l"], flat["delta"], flat["method"]
+    if not (isinstance(eps, (int, float)) and 0 <= eps < float("inf")):
+        raise ConfigError(f"join.eps must be a finite number >= 0, got {eps!r}")
+    if isinstance(l, bool) or not isinstance(l, int) or l < 1:
+        raise ConfigError(f"join.l must be an integer >= 1, got {l!r}")
+    if not (isinstance(delta, (int, float)) and 0 < delta < float("inf")):
+        raise ConfigError(f"join.delta must be a finite number > 0, got {delta!r}")
+    if method not in METHODS:
+        raise ConfigError(f"join.method must be one of {sorted(METHODS)}, got {method!r}")
+    root = DEFAULT_CONFIG.parents[1]
+    resolve = lambda p: Path(p) if Path(p).is_absolute() else root / p  # noqa: E731
+    return Config(JoinConfig(float(eps), int(l), float(delta), method), resolve(flat["library"]), resolve(flat["out"]))
