@@ -80,3 +80,38 @@ def naive_join_matrix(M, l):
 def naive_l_eps_join(P, Q, eps, l):
     """Reference l-epsilon-join of two sequences."""
     return naive_join_matrix(naive_matching_matrix(P, Q, eps), l)
+
+
+def naive_summarize(P, delta):
+    """Paper Alg. 5 transcribed literally (1-based indices), returning (start, end, ref) 0-based."""
+    P = np.asarray(P, dtype=np.float64).reshape(len(P), -1)
+    m = len(P)
+
+    def d(a, b):  # 1-based frame indices; squared distance by the definition
+        return sum((float(x) - float(y)) ** 2 for x, y in zip(P[a - 1], P[b - 1]))
+
+    d2 = float(delta) ** 2
+    blocks = []
+    i = 1
+    while i <= m:
+        s = i
+        i += 1
+        done = False
+        while i <= m:
+            j = s
+            while j < i and d(j, i) <= d2:
+                j += 1
+            if j == i:
+                i += 1
+            else:
+                c = i - 1
+                j = c + 1
+                while j <= m and d(j, c) <= d2:
+                    j += 1
+                blocks.append((s - 1, j - 2, c - 1))
+                i = j
+                done = True
+                break
+        if i > m and not done:
+            blocks.append((s - 1, m - 1, m - 1))
+    return blocks

@@ -1,19 +1,26 @@
 """Warping time series join of motion capture data: the exact l-epsilon-join core.
 
 Public API: :func:`join_matrix`, :func:`l_eps_join`, :class:`Connection`, plus the building blocks
-:func:`matching_matrix`, :func:`candidate_regions` and :func:`maximal_connections`.
+:func:`matching_matrix`, :func:`candidate_regions`, :func:`maximal_connections`, block
+summaries (:func:`summarize`) and :func:`join_sequences` (connections plus :class:`JoinStats`).
 """
 from .connection import Connection
 from .filtering import candidate_regions
-from .join import join_matrix, l_eps_join
+from .join import join_matrix, join_sequences, l_eps_join
 from .matching import matching_matrix
 from .maximal import maximal_connections
+from .stats import JoinStats
+from .summary import Summary, summarize
 
 __all__ = [
     "Connection",
     "candidate_regions",
+    "JoinStats",
+    "Summary",
     "join_matrix",
+    "join_sequences",
     "l_eps_join",
     "matching_matrix",
     "maximal_connections",
+    "summarize",
 ]

@@ -1,17 +1,28 @@
-"""The l-epsilon-join facade: matching matrix -> filtering -> refinement -> maximal connections."""
+"""The l-epsilon-join facade: matching matrix -> filtering -> refinement -> maximal connections.
+
+Pair-wise: the whole frame matrix is computed. Block-wise (``delta`` or ``summaries`` given): the
+block matrix is computed and filtered first, and frame distances only inside matching block pairs
+of surviving block regions. Both return exactly the same connections.
+"""
 from __future__ import annotations
+
+from time import perf_counter
 
 import numpy as np
 
+from .blockwise import block_matching_matrix, block_regions, region_matrix
 from .connection import Connection, connections_from_array
 from .filtering import _candidate_regions, _sorted_regions, whole_matrix_region
 from .flooding import _flood_region
 from .matching import _matching_matrix_checked
 from .maximal import maximal_connections
 from .skywave import _skywave_region
+from .stats import JoinStats
+from .summary import Summary, _check_delta, check_summary, summarize
 from .validation import check_eps, check_l, check_matrix, check_pair
 
 METHODS = {"flood": _flood_region, "skywave": _skywave_region}
+_EMPTY = np.empty((0, 4), dtype=np.int64)
 
 
 def _check_method(method: str):
@@ -62,23 +73,30 @@ def refine_regions(M: np.ndarray, regions: np.ndarray, l: int, method: str = "fl
     Returns
     -------
     numpy.ndarray
-        ``(k, 4)`` int64 rows ``(p_start, p_end, q_start, q_end)``, sorted.
+        ``(k, 4)`` int64 rows ``(p_start, p_end, q_start, q_end)`` (not sorted across regions).
     """
     kernel = _check_method(method)
-    found = []
+    found = [_EMPTY]
     for r0, r1, c0, c1 in regions:
         if r1 - r0 + 1 < l or c1 - c0 + 1 < l:
             continue
-        sub = np.ascontiguousarray(M[r0 : r1 + 1, c0 : c1 + 1])
-        rows = kernel(sub, l)
+        rows = kernel(np.ascontiguousarray(M[r0 : r1 + 1, c0 : c1 + 1]), l)
         if rows.shape[0]:
-            rows = maximal_connections(rows)
-            rows += np.array([r0, r0, c0, c0], dtype=np.int64)
-            found.append(rows)
-    if not found:
-        return np.empty((0, 4), dtype=np.int64)
-    rows = np.concatenate(found)
-    return rows[np.lexsort((rows[:, 1], rows[:, 3], rows[:, 2], rows[:, 0]))] if len(found) > 1 else rows
+            found.append(maximal_connections(rows) + np.array([r0, r0, c0, c0], dtype=np.int64))
+    return np.concatenate(found)
+
+
+def _join_frames(M, l, method, use_filter, stats, offset=(0, 0)) -> np.ndarray:
+    t0 = perf_counter()
+    regions = find_regions(M, l, use_filter)
+    t1 = perf_counter()
+    rows = refine_regions(M, regions, l, method)
+    t2 = perf_counter()
+    stats.seconds["filter"] += t1 - t0
+    stats.seconds["refine"] += t2 - t1
+    stats.regions += len(regions)
+    stats.nodes += int(sum(M[r0 : r1 + 1, c0 : c1 + 1].sum(dtype=np.int64) for r0, r1, c0, c1 in regions))
+    return rows + np.array([offset[0], offset[0], offset[1], offset[1]], dtype=np.int64)
 
 
 def join_matrix(M, l, *, method: str = "flood", use_filter: bool = True) -> list[Connection]:
@@ -103,16 +121,90 @@ def join_matrix(M, l, *, method: str = "flood", use_filter: bool = True) -> list
     M = check_matrix(M)
     l = check_l(l)
     _check_method(method)
-    return connections_from_array(_join_checked(M, l, method, use_filter))
-
-
-def _join_checked(M: np.ndarray, l: int, method: str, use_filter: bool) -> np.ndarray:
     if l > M.shape[0] or l > M.shape[1]:
-        return np.empty((0, 4), dtype=np.int64)
-    return refine_regions(M, find_regions(M, l, use_filter), l, method)
+        return []
+    return connections_from_array(_join_frames(M, l, method, use_filter, JoinStats(*M.shape)))
 
 
-def l_eps_join(P, Q, eps, l, *, method: str = "flood", use_filter: bool = True) -> list[Connection]:
+def _resolve_summaries(P, Q, delta, summaries):
+    if summaries is None:
+        delta = _check_delta(delta)
+        return summarize(P, delta), summarize(Q, delta)
+    try:
+        sP, sQ = summaries
+    except (TypeError, ValueError):
+        raise ValueError("summaries must be a pair (summary of P, summary of Q)") from None
+    check_summary(sP, P, "P")
+    check_summary(sQ, Q, "Q")
+    if delta is not None and (_check_delta(delta) != sP.delta or delta != sQ.delta):
+        raise ValueError(f"delta {delta} differs from the summaries' ({sP.delta}, {sQ.delta})")
+    return sP, sQ
+
+
+def join_sequences(
+    P, Q, eps, l, *, delta=None, summaries=None, method: str = "flood", use_filter: bool = True
+) -> tuple[np.ndarray, JoinStats]:
+    """Join two sequences and report the work done; the engine behind :func:`l_eps_join`.
+
+    Parameters
+    ----------
+    P, Q, eps, l, delta, summaries, method, use_filter
+        As for :func:`l_eps_join`.
+
+    Returns
+    -------
+    tuple
+        ``(rows, stats)``: ``(k, 4)`` int64 ``(p_start, p_end, q_start, q_end)`` sorted like the
+        connections, and a :class:`JoinStats`.
+    """
+    P, Q = check_pair(P, Q)
+    eps = check_eps(eps)
+    l = check_l(l)
+    _check_method(method)
+    blockwise = delta is not None or summaries is not None
+    if blockwise:
+        sP, sQ = _resolve_summaries(P, Q, delta, summaries)
+    stats = JoinStats(len(P), len(Q))
+    if l > len(P) or l > len(Q):
+        return _EMPTY.copy(), stats
+    if not blockwise:
+        t0 = perf_counter()
+        M = _matching_matrix_checked(P, Q, eps)
+        stats.seconds["matrix"] += perf_counter() - t0
+        stats.distances_computed = len(P) * len(Q)
+        rows = _join_frames(M, l, method, use_filter, stats)
+    else:
+        rows = _join_blockwise(P, Q, sP, sQ, eps, l, method, use_filter, stats)
+    rows = rows[np.lexsort((rows[:, 3], rows[:, 1], rows[:, 2], rows[:, 0]))]
+    stats.connections = len(rows)
+    return rows, stats
+
+
+def _join_blockwise(P, Q, sP: Summary, sQ: Summary, eps, l, method, use_filter, stats) -> np.ndarray:
+    stats.blocks_p, stats.blocks_q = sP.n_blocks, sQ.n_blocks
+    t0 = perf_counter()
+    B = block_matching_matrix(sP, sQ, eps)
+    stats.block_pairs_matched = int(B.sum(dtype=np.int64))
+    t1 = perf_counter()
+    regions = block_regions(B, sP, sQ, l, use_filter)
+    stats.block_regions = len(regions)
+    stats.seconds["matrix"] += t1 - t0
+    stats.seconds["filter"] += perf_counter() - t1
+    found = [_EMPTY]
+    for region in regions:
+        t2 = perf_counter()
+        M, computed = region_matrix(P, Q, sP, sQ, B, region, eps)
+        stats.seconds["matrix"] += perf_counter() - t2
+        stats.distances_computed += computed
+        if computed:
+            offset = (sP.start[region[0]], sQ.start[region[2]])
+            found.append(_join_frames(M, l, method, use_filter, stats, offset))
+    return np.concatenate(found)
+
+
+def l_eps_join(
+    P, Q, eps, l, *, delta=None, summaries=None, method: str = "flood", use_filter: bool = True
+) -> list[Connection]:
     """Join two sequences: every maximal l-connection of their epsilon-matching matrix.
 
     Parameters
@@ -125,21 +217,21 @@ def l_eps_join(P, Q, eps, l, *, method: str = "flood", use_filter: bool = True) 
         Frames match when their Euclidean distance is ``<= eps``.
     l : int
         Minimum score of a connection, ``>= 1``.
+    delta : float, optional
+        Join block-wise with blocks of this radius (``> 0``); the answer is the same.
+    summaries : tuple of Summary, optional
+        Precomputed ``(summarize(P, delta), summarize(Q, delta))`` to join block-wise with.
     method : {"flood", "skywave"}
         Refinement algorithm; both return the same connections.
     use_filter : bool
-        Run the filtering step (default True).
+        Run the filtering steps (default True).
 
     Returns
     -------
     list of Connection
         Sorted by ``(p_start, q_start, p_end, q_end)``.
     """
-    P, Q = check_pair(P, Q)
-    eps = check_eps(eps)
-    l = check_l(l)
-    _check_method(method)
-    if l > P.shape[0] or l > Q.shape[0]:
-        return []
-    M = _matching_matrix_checked(P, Q, eps)
-    return connections_from_array(_join_checked(M, l, method, use_filter))
+    rows, _ = join_sequences(
+        P, Q, eps, l, delta=delta, summaries=summaries, method=method, use_filter=use_filter
+    )
+    return connections_from_array(rows)

@@ -1,0 +1,90 @@
+"""Block summarization: Alg. 5 exactly, the delta guarantee, tiling, serialization, bad input."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from wtsj_core import Summary, summarize
+from wtsj_core.summary import check_summary
+
+from .naive import naive_summarize
+from .smooth import random_walk
+
+
+@st.composite
+def walks(draw, max_len=80):
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    length = draw(st.integers(1, max_len))
+    return random_walk(rng, length, draw(st.sampled_from([1, 3, 30])), draw(st.sampled_from([0.005, 0.02, 0.1])))
+
+
+@given(walks(), st.sampled_from([1e-6, 0.02, 0.05, 0.1, 0.2, 0.5, 3.0]))
+def test_equals_paper_algorithm_5(P, delta):
+    s = summarize(P, delta)
+    assert list(zip(s.start.tolist(), s.end.tolist(), s.ref_index.tolist())) == naive_summarize(P, delta)
+
+
+@given(walks(max_len=300), st.sampled_from([0.01, 0.05, 0.1, 0.2]))
+def test_blocks_tile_and_frames_lie_within_delta(P, delta):
+    s = summarize(P, delta)
+    assert s.start[0] == 0 and s.end[-1] == len(P) - 1
+    assert (s.start[1:] == s.end[:-1] + 1).all()
+    assert ((s.start <= s.ref_index) & (s.ref_index <= s.end)).all()
+    for b in range(s.n_blocks):
+        frames = P[s.start[b] : s.end[b] + 1]
+        assert (np.linalg.norm(frames - P[s.ref_index[b]], axis=1) <= delta).all()
+    assert np.array_equal(s.refs, P[s.ref_index])
+
+
+def test_constant_sequence_is_one_block():
+    s = summarize(np.full((50, 4), 0.3), 0.1)
+    assert (s.n_blocks, s.start.tolist(), s.end.tolist()) == (1, [0], [49])
+
+
+def test_tiny_delta_gives_one_frame_per_block():
+    P = random_walk(np.random.default_rng(1), 40, 5)
+    s = summarize(P, 1e-9)
+    assert s.n_blocks == 40 and (s.lengths == 1).all()
+
+
+def test_columns_round_trip():
+    P = random_walk(np.random.default_rng(2), 200, 30)
+    s = summarize(P, 0.1)
+    cols = s.to_columns()
+    assert cols["ref"].dtype == np.float32 and cols["ref"].shape == (s.n_blocks, 30)
+    back = Summary.from_columns(cols, P, 0.1)
+    for name in ("start", "end", "ref_index", "refs"):
+        assert np.array_equal(getattr(back, name), getattr(s, name))
+
+
+@pytest.mark.parametrize("delta", [0, -0.1, float("nan"), float("inf"), "0.1", True])
+def test_bad_delta_raises(delta):
+    with pytest.raises(ValueError, match="delta"):
+        summarize(np.zeros((3, 2)), delta)
+
+
+def test_nan_frame_raises():
+    P = np.zeros((5, 2))
+    P[1, 1] = np.nan
+    with pytest.raises(ValueError, match="frame 1 contains NaN"):
+        summarize(P, 0.1)
+
+
+def test_summary_of_another_sequence_is_rejected():
+    rng = np.random.default_rng(3)
+    P, R = random_walk(rng, 100, 3), random_walk(rng, 100, 3)
+    s = summarize(P, 0.1)
+    with pytest.raises(ValueError, match="does not belong"):
+        check_summary(s, R, "P")
+    with pytest.raises(ValueError, match="is for 100 frames"):
+        check_summary(s, P[:90], "P")
+
+
+def test_summary_with_a_frame_outside_delta_is_rejected():
+    P = random_walk(np.random.default_rng(4), 100, 3)
+    s = summarize(P, 0.1)
+    loose = Summary(s.start, s.end, s.ref_index, s.refs, 0.01, s.n_frames)
+    with pytest.raises(ValueError, match="farther than delta"):
+        check_summary(loose, P, "P")

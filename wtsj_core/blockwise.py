@@ -1,0 +1,111 @@
+"""Block-wise epsilon-matching (paper Sec. V-B): element distances only inside matching blocks.
+
+Two blocks can hold a matching frame pair only if their references are within
+``eps + delta_P + delta_Q`` (triangle inequality; the paper's ``min`` is a typo for the lower
+bound ``max(d - 2 delta, 0)``). The block matrix is filtered with the frames each block covers as
+weights; inside each surviving block region the frame-level matrix is filled exactly, but only for
+matching block pairs (every other entry is provably 0), and then joined as usual.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .filtering import _candidate_regions, _sorted_regions
+from .matching import _matching_matrix_checked, _squared_distance
+from .summary import Summary
+
+# Floating-point slack on the block test: pruning may only ever skip pairs that cannot match.
+_BOUND_SLACK = 1e-9
+
+
+def block_threshold(eps: float, delta_p: float, delta_q: float) -> float:
+    """Return the reference-distance threshold under which two blocks may hold matching frames.
+
+    Parameters
+    ----------
+    eps : float
+        Frame matching threshold.
+    delta_p, delta_q : float
+        Block radii of the two summaries.
+
+    Returns
+    -------
+    float
+        ``eps + delta_p + delta_q``, widened by a relative 1e-9 against rounding.
+    """
+    return (eps + delta_p + delta_q) * (1.0 + _BOUND_SLACK) + 1e-12
+
+
+def block_matching_matrix(sP: Summary, sQ: Summary, eps: float) -> np.ndarray:
+    """Return the ``(blocks of P, blocks of Q)`` uint8 matrix of block pairs that may match."""
+    return _matching_matrix_checked(sP.refs, sQ.refs, block_threshold(eps, sP.delta, sQ.delta))
+
+
+def block_regions(B: np.ndarray, sP: Summary, sQ: Summary, l: int, use_filter: bool = True) -> np.ndarray:
+    """Filter the block matrix with block lengths as weights; return block regions (inclusive).
+
+    Parameters
+    ----------
+    B : numpy.ndarray
+        Block matching matrix from :func:`block_matching_matrix`.
+    sP, sQ : Summary
+        The summaries whose blocks index B's rows and columns.
+    l : int
+        Minimum score in frames.
+    use_filter : bool
+        False returns the whole block matrix as one region.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k, 4)`` int64 ``(block_row_first, block_row_last, block_col_first, block_col_last)``.
+    """
+    if not use_filter:
+        return np.array([[0, B.shape[0] - 1, 0, B.shape[1] - 1]], dtype=np.int64)
+    return _sorted_regions(_candidate_regions(B, l, sP.lengths, sQ.lengths))
+
+
+@numba.njit(cache=True)
+def _fill_region(P, Q, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, out):
+    # out covers frames p_start[a0]..p_end[a1] x q_start[b0]..q_end[b1]; returns distances computed.
+    row0 = p_start[a0]
+    col0 = q_start[b0]
+    computed = 0
+    for a in range(a0, a1 + 1):
+        for b in range(b0, b1 + 1):
+            if not B[a, b]:
+                continue
+            for i in range(p_start[a], p_end[a] + 1):
+                for j in range(q_start[b], q_end[b] + 1):
+                    out[i - row0, j - col0] = 1 if _squared_distance(P, i, Q, j) <= eps2 else 0
+            computed += (p_end[a] - p_start[a] + 1) * (q_end[b] - q_start[b] + 1)
+    return computed
+
+
+def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float) -> tuple[np.ndarray, int]:
+    """Build the exact frame-level matching matrix of one block region.
+
+    Parameters
+    ----------
+    P, Q : numpy.ndarray
+        Checked float64 frames.
+    sP, sQ : Summary
+        Their summaries.
+    B : numpy.ndarray
+        Block matching matrix.
+    region : sequence of 4 ints
+        Block region ``(a0, a1, b0, b1)``.
+    eps : float
+        Frame matching threshold.
+
+    Returns
+    -------
+    tuple
+        ``(M_region, distances_computed)``; ``M_region`` is uint8 over the region's frames.
+    """
+    a0, a1, b0, b1 = (int(v) for v in region)
+    shape = (sP.end[a1] - sP.start[a0] + 1, sQ.end[b1] - sQ.start[b0] + 1)
+    out = np.zeros(shape, dtype=np.uint8)
+    computed = _fill_region(P, Q, sP.start, sP.end, sQ.start, sQ.end, B, a0, a1, b0, b1, eps * eps, out)
+    return out, int(computed)
