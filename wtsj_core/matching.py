@@ -1,8 +1,9 @@
 """The epsilon-matching matrix: ``M[i, j] = 1`` iff ``||P[i] - Q[j]||_2 <= eps``.
 
 The exact test is the squared distance summed in float64 in feature order, compared with
-``eps**2``. The fast path computes ``|p|^2 + |q|^2 - 2 p.q`` with BLAS and re-checks exactly every
-entry whose value lies within a rounding-error band of the threshold, so its answer is the exact one.
+``eps**2``. The fast path computes ``|p|^2 + |q|^2 - 2 p.q`` with a float32 BLAS product and
+re-checks exactly every entry whose value lies within a rounding-error band of the threshold, so
+its answer is the exact one.
 """
 from __future__ import annotations
 
@@ -11,10 +12,13 @@ import numpy as np
 
 from .validation import check_eps, check_pair
 
-# Rounding error of |p|^2 + |q|^2 - 2 p.q is below ~(d + 3) * 2^-53 * (|p|^2 + |q|^2); this band
-# is ~1000x wider for d = 30, so every entry outside it is decided correctly by the BLAS value.
-_RELATIVE_BAND = 1e-12
+# With float32 inputs and products, |computed - exact| of |p|^2 + |q|^2 - 2 p.q stays below about
+# (d + 2) * 2^-24 * (|p|^2 + |q|^2); the band is 4x that, so entries outside it are decided right.
 _ROW_CHUNK = 512
+
+
+def _relative_band(dim: int) -> float:
+    return 4.0 * (dim + 4) * 2.0**-24
 
 
 @numba.njit(cache=True)
@@ -27,22 +31,25 @@ def _squared_distance(P, i, Q, j):
 
 
 @numba.njit(cache=True)
-def _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps2, out):
-    # G holds p.q for rows row0 .. row0 + G.shape[0] - 1.
+def _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps2, rel_band, out):
+    # G holds p.q (float32) for rows row0 .. row0 + G.shape[0] - 1.
     rows, cols = G.shape
     for r in range(rows):
         i = row0 + r
         pn = p_norms[i]
-        for j in range(cols):
+        g = G[r]
+        o = out[i]
+        for j in range(cols):  # branch-free: 2 = match, 0 = no match, 1 = too close to call
             scale = pn + q_norms[j]
-            d2 = scale - 2.0 * G[r, j]
-            band = _RELATIVE_BAND * scale + 1e-300
-            if d2 < eps2 - band:
-                out[i, j] = 1
-            elif d2 > eps2 + band:
-                out[i, j] = 0
+            d2 = scale - 2.0 * g[j]
+            band = rel_band * scale + 1e-300
+            o[j] = np.uint8(d2 <= eps2 + band) + np.uint8(d2 <= eps2 - band)
+        for j in range(cols):
+            v = o[j]
+            if v == 1:
+                o[j] = 1 if _squared_distance(P, i, Q, j) <= eps2 else 0
             else:
-                out[i, j] = 1 if _squared_distance(P, i, Q, j) <= eps2 else 0
+                o[j] = v >> 1
 
 
 def matching_matrix(P, Q, eps) -> np.ndarray:
@@ -72,8 +79,10 @@ def _matching_matrix_checked(P: np.ndarray, Q: np.ndarray, eps: float) -> np.nda
     out = np.empty((m, n), dtype=np.uint8)
     p_norms = np.einsum("ij,ij->i", P, P)
     q_norms = np.einsum("ij,ij->i", Q, Q)
-    QT = np.ascontiguousarray(Q.T)
+    P32 = P.astype(np.float32)
+    QT32 = np.ascontiguousarray(Q.T, dtype=np.float32)
+    band = _relative_band(P.shape[1])
     for row0 in range(0, m, _ROW_CHUNK):
-        G = P[row0 : row0 + _ROW_CHUNK] @ QT
-        _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps * eps, out)
+        G = P32[row0 : row0 + _ROW_CHUNK] @ QT32
+        _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps * eps, band, out)
     return out
