@@ -88,3 +88,13 @@ def test_inf_frame_is_named():
     P[2, 0] = np.inf
     with pytest.raises(ValueError, match="P frame 2 contains inf"):
         matching_matrix(P, np.zeros((2, 2)), 0.1)
+
+
+@pytest.mark.parametrize("scale", [1e-38, 1e-30, 1e-160, 1e18, 1e60])
+def test_tiny_and_huge_magnitudes_stay_exact(scale):
+    # float32 products underflow or overflow at these scales; the re-check must still decide.
+    rng = np.random.default_rng(4)
+    P = rng.random((9, 5)) * scale
+    Q = np.vstack([P[:3], rng.random((6, 5)) * scale])
+    for eps in (0.0, float(np.linalg.norm(P[0] - Q[4])), 0.5 * scale):
+        assert (matching_matrix(P, Q, eps) == naive_matching_matrix(P, Q, eps)).all()

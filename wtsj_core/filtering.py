@@ -52,10 +52,12 @@ def _candidate_regions(M, l, row_weights, col_weights):
         row_flags = np.zeros(h, dtype=np.uint8)
         col_flags = np.zeros(w, dtype=np.uint8)
         for i in range(h):
-            for j in range(w):
-                if M[r0 + i, c0 + j]:
-                    row_flags[i] = 1
-                    col_flags[j] = 1
+            row = M[r0 + i, c0 : c1 + 1]
+            seen = np.uint8(0)
+            for j in range(w):  # branch-free so that it vectorizes
+                seen |= row[j]
+                col_flags[j] |= row[j]
+            row_flags[i] = seen
         n_rows = _runs(row_flags, row_weights, r0, l, row_runs)
         n_cols = _runs(col_flags, col_weights, c0, l, col_runs)
         if n_rows == 0 or n_cols == 0:

@@ -1,7 +1,8 @@
 """The epsilon-matching matrix: ``M[i, j] = 1`` iff ``||P[i] - Q[j]||_2 <= eps``.
 
 The exact test is the squared distance summed in float64 in feature order, compared with
-``eps**2``. The fast path computes ``|p|^2 + |q|^2 - 2 p.q`` with a float32 BLAS product and
+``eps**2``. The fast path computes ``|p|^2 + |q|^2 - 2 p.q`` with a float32 BLAS product (float64 for
+huge values) and
 re-checks exactly every entry whose value lies within a rounding-error band of the threshold, so
 its answer is the exact one.
 """
@@ -12,13 +13,19 @@ import numpy as np
 
 from .validation import check_eps, check_pair
 
-# With float32 inputs and products, |computed - exact| of |p|^2 + |q|^2 - 2 p.q stays below about
-# (d + 2) * 2^-24 * (|p|^2 + |q|^2); the band is 4x that, so entries outside it are decided right.
+# |computed - exact| of |p|^2 + |q|^2 - 2 p.q stays below about (d + 2) * unit * (|p|^2 + |q|^2) plus
+# an underflow term; the band is 4x that, so every entry outside it is decided right by BLAS. Values
+# too large for float32 products use float64 BLAS; a non-finite product is always re-checked.
 _ROW_CHUNK = 512
+_FLOAT32_SAFE_MAGNITUDE = 1e15
 
 
-def _relative_band(dim: int) -> float:
-    return 4.0 * (dim + 4) * 2.0**-24
+def _product_precision(P: np.ndarray, Q: np.ndarray):
+    """Return (dtype, relative band, absolute band) for the BLAS product of P and Q."""
+    dim = P.shape[1]
+    if max(np.abs(P).max(), np.abs(Q).max()) <= _FLOAT32_SAFE_MAGNITUDE:
+        return np.float32, 4.0 * (dim + 4) * 2.0**-24, 4.0 * (dim + 4) * 2.0**-126
+    return np.float64, 4.0 * (dim + 4) * 2.0**-53, 4.0 * (dim + 4) * 2.0**-1000
 
 
 @numba.njit(cache=True)
@@ -31,8 +38,8 @@ def _squared_distance(P, i, Q, j):
 
 
 @numba.njit(cache=True)
-def _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps2, rel_band, out):
-    # G holds p.q (float32) for rows row0 .. row0 + G.shape[0] - 1.
+def _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps2, rel_band, abs_band, out):
+    # G holds p.q for rows row0 .. row0 + G.shape[0] - 1.
     rows, cols = G.shape
     for r in range(rows):
         i = row0 + r
@@ -42,8 +49,10 @@ def _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps2, rel_band, out):
         for j in range(cols):  # branch-free: 2 = match, 0 = no match, 1 = too close to call
             scale = pn + q_norms[j]
             d2 = scale - 2.0 * g[j]
-            band = rel_band * scale + 1e-300
-            o[j] = np.uint8(d2 <= eps2 + band) + np.uint8(d2 <= eps2 - band)
+            band = rel_band * scale + abs_band
+            finite = np.uint8(abs(d2) < np.inf)  # NaN/inf products (overflow) are re-checked
+            code = np.uint8(d2 <= eps2 + band) + np.uint8(d2 <= eps2 - band)
+            o[j] = finite * code + (np.uint8(1) - finite)
         for j in range(cols):
             v = o[j]
             if v == 1:
@@ -79,10 +88,11 @@ def _matching_matrix_checked(P: np.ndarray, Q: np.ndarray, eps: float) -> np.nda
     out = np.empty((m, n), dtype=np.uint8)
     p_norms = np.einsum("ij,ij->i", P, P)
     q_norms = np.einsum("ij,ij->i", Q, Q)
-    P32 = P.astype(np.float32)
-    QT32 = np.ascontiguousarray(Q.T, dtype=np.float32)
-    band = _relative_band(P.shape[1])
-    for row0 in range(0, m, _ROW_CHUNK):
-        G = P32[row0 : row0 + _ROW_CHUNK] @ QT32
-        _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps * eps, band, out)
+    dtype, rel_band, abs_band = _product_precision(P, Q)
+    P_blas = P.astype(dtype, copy=False)
+    QT_blas = np.ascontiguousarray(Q.T, dtype=dtype)
+    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        for row0 in range(0, m, _ROW_CHUNK):
+            G = P_blas[row0 : row0 + _ROW_CHUNK] @ QT_blas
+            _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps * eps, rel_band, abs_band, out)
     return out
