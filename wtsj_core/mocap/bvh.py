@@ -1,0 +1,255 @@
+"""``read_bvh``: parse a BVH file (e.g. the CMU BVH conversions) into a :class:`Motion`.
+
+BVH forward kinematics: joint ``J`` with parent ``P``, rest offset ``o_J`` and local rotation
+``R_J`` (its rotation channels multiplied left to right in listed order)::
+
+    G_J = G_P @ R_J,    pos_J = pos_P + G_P @ (o_J + t_J)
+
+where ``t_J`` are the joint's position channels (the root's give its global position, added to
+its offset). End sites are joints without channels named ``"<parent>_End"``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from os import PathLike
+
+import numpy as np
+
+from .errors import MocapParseError
+from .motion import Motion
+from .rotations import euler_rotations
+from .source import parse_float, parse_floats, read_lines
+
+_CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+
+
+@dataclass
+class _Joint:
+    name: str
+    parent: int
+    line: int
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    channels: tuple[str, ...] = ()
+
+
+def read_bvh(path: str | PathLike[str], length_scale: float = 1.0) -> Motion:
+    """Read a BVH file and compute its joint positions by forward kinematics.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.bvh`` file (LF or CRLF line endings), one ``ROOT``.
+    length_scale : float, optional
+        Multiplier from file units to the units of ``Motion.positions`` (default 1: file units;
+        the features do not depend on it).
+
+    Returns
+    -------
+    Motion
+        BVH joint names (end sites as ``"<parent>_End"``), ``frame_rate = 1 / Frame Time``.
+
+    Raises
+    ------
+    MocapParseError
+        For malformed input: empty file, bad hierarchy syntax, unknown channel, non-numeric
+        value, wrong value count on a frame line, fewer or more frame lines than ``Frames:``.
+    """
+    lines = read_lines(path)
+    joints, motion_line = _HierarchyParser(path, lines).parse()
+    n_channels = sum(len(joint.channels) for joint in joints)
+    values, frame_time, frame_lines = _parse_motion(path, lines, motion_line, n_channels)
+    positions = _forward_kinematics(joints, values) * length_scale
+    finite = np.isfinite(positions).all(axis=(1, 2))
+    if not finite.all():
+        frame = int(np.argmin(finite))
+        raise MocapParseError(path, int(frame_lines[frame]),
+                              f"non-finite joint position in frame {frame}")
+    return Motion(positions=positions, joint_names=tuple(joint.name for joint in joints),
+                  parents=np.array([joint.parent for joint in joints], dtype=np.int64),
+                  frame_rate=1.0 / frame_time, rest_positions=_rest_positions(joints) * length_scale,
+                  source=str(path), frame_lines=frame_lines)
+
+
+class _HierarchyParser:
+    """Recursive-descent parser of the HIERARCHY section over (line, token) pairs."""
+
+    def __init__(self, path, lines: list[str]) -> None:
+        self.path = path
+        self.tokens: list[tuple[int, str]] = []
+        self.motion_line = None
+        for number, line in enumerate(lines, start=1):
+            words = line.replace("{", " { ").replace("}", " } ").split()
+            if words and words[0] == "MOTION":
+                self.motion_line = number
+                break
+            self.tokens.extend((number, word) for word in words)
+        self.position = 0
+        self.joints: list[_Joint] = []
+
+    def error(self, reason: str) -> MocapParseError:
+        line = self.tokens[min(self.position, len(self.tokens) - 1)][0] if self.tokens else 1
+        return MocapParseError(self.path, line, reason)
+
+    def next(self, what: str) -> str:
+        if self.position >= len(self.tokens):
+            raise self.error(f"hierarchy ends where {what} was expected")
+        token = self.tokens[self.position][1]
+        self.position += 1
+        return token
+
+    def expect(self, word: str) -> None:
+        token = self.next(repr(word))
+        if token != word:
+            self.position -= 1
+            raise self.error(f"expected {word!r}, got {token!r}")
+
+    def parse(self) -> tuple[list[_Joint], int]:
+        self.expect("HIERARCHY")
+        self.expect("ROOT")
+        self.joint(parent=-1)
+        if self.position < len(self.tokens):
+            raise self.error(f"unexpected {self.tokens[self.position][1]!r} after the root joint "
+                             "(one ROOT only)")
+        if self.motion_line is None:
+            raise MocapParseError(self.path, self.tokens[-1][0], "missing MOTION section")
+        return self.joints, self.motion_line
+
+    def joint(self, parent: int) -> None:
+        line = self.tokens[self.position][0] if self.position < len(self.tokens) else 1
+        name = self.next("a joint name")
+        if name in {"{", "}"} or any(joint.name == name for joint in self.joints):
+            self.position -= 1
+            raise self.error(f"bad or duplicate joint name {name!r}")
+        index = len(self.joints)
+        self.joints.append(_Joint(name, parent, line))
+        self.expect("{")
+        while True:
+            keyword = self.next("'}'")
+            if keyword == "OFFSET":
+                self.joints[index].offset = self.numbers(3, "OFFSET")
+            elif keyword == "CHANNELS":
+                self.joints[index].channels = self.channels()
+            elif keyword == "JOINT":
+                self.joint(parent=index)
+            elif keyword == "End":
+                self.expect("Site")
+                self.end_site(parent=index)
+            elif keyword == "}":
+                return
+            else:
+                self.position -= 1
+                raise self.error(f"unexpected {keyword!r} in joint {name!r}")
+
+    def end_site(self, parent: int) -> None:
+        line = self.tokens[self.position - 1][0]
+        base = f"{self.joints[parent].name}_End"
+        taken = {joint.name for joint in self.joints}
+        name = base if base not in taken else f"{base}{sum(n.startswith(base) for n in taken)}"
+        self.expect("{")
+        self.expect("OFFSET")
+        self.joints.append(_Joint(name, parent, line, self.numbers(3, "OFFSET")))
+        self.expect("}")
+
+    def numbers(self, count: int, what: str) -> np.ndarray:
+        line = self.tokens[self.position][0] if self.position < len(self.tokens) else 1
+        words = [self.next(f"{count} numbers after {what}") for _ in range(count)]
+        return np.array(parse_floats(words, self.path, line, what))
+
+    def channels(self) -> tuple[str, ...]:
+        count_word = self.next("a channel count")
+        if not count_word.isdigit():
+            self.position -= 1
+            raise self.error(f"bad channel count {count_word!r}")
+        channels = tuple(self.next("a channel name") for _ in range(int(count_word)))
+        for channel in channels:
+            if channel not in _CHANNELS:
+                self.position -= 1
+                raise self.error(f"unknown channel {channel!r}")
+        if len(set(channels)) != len(channels):
+            raise self.error(f"repeated channel in {' '.join(channels)!r}")
+        return channels
+
+
+def _header_value(path, lines: list[str], index: int, label: str) -> float:
+    """The number after ``label`` (e.g. ``"Frames:"``) on line ``index`` (0-based)."""
+    if index >= len(lines):
+        raise MocapParseError(path, len(lines), f"missing {label!r} line")
+    line = lines[index].strip()
+    if not line.startswith(label):
+        raise MocapParseError(path, index + 1, f"expected {label!r}, got {line[:40]!r}")
+    words = line[len(label):].split()
+    if len(words) != 1:
+        raise MocapParseError(path, index + 1, f"expected one number after {label!r}")
+    return parse_float(words[0], path, index + 1, label)
+
+
+def _parse_motion(path, lines: list[str], motion_line: int, n_channels: int):
+    """Frame values (n_frames, n_channels), frame time, and each frame's 1-based line."""
+    n_frames = _header_value(path, lines, motion_line, "Frames:")
+    frame_time = _header_value(path, lines, motion_line + 1, "Frame Time:")
+    if n_frames != int(n_frames) or n_frames < 1:
+        raise MocapParseError(path, motion_line + 1, f"bad frame count {n_frames:g}")
+    if frame_time <= 0:
+        raise MocapParseError(path, motion_line + 2, f"bad frame time {frame_time:g}")
+    n_frames = int(n_frames)
+    first = motion_line + 2  # 0-based index of the first frame line
+    data = lines[first:]
+    while data and not data[-1].strip():
+        data.pop()
+    if len(data) < n_frames:
+        raise MocapParseError(path, first + len(data),
+                              f"file ends after {len(data)} of {n_frames} frames")
+    if len(data) > n_frames:
+        raise MocapParseError(path, first + n_frames + 1,
+                              f"more frame lines than 'Frames: {n_frames}'")
+    tokens = " ".join(data).split()
+    values = None
+    if len(tokens) == n_frames * n_channels:
+        try:
+            values = np.array(list(map(float, tokens)), dtype=np.float64)
+        except ValueError:
+            values = None
+    if values is None or not np.isfinite(values).all():
+        for number, line in enumerate(data, start=first + 1):  # find the offending line
+            words = line.split()
+            if len(words) != n_channels:
+                raise MocapParseError(path, number, f"wrong value count on frame line "
+                                                    f"(expected {n_channels}, got {len(words)})")
+            parse_floats(words, path, number, "a channel")
+    frame_lines = np.arange(first + 1, first + 1 + n_frames, dtype=np.int64)
+    return values.reshape(n_frames, n_channels), frame_time, frame_lines
+
+
+def _forward_kinematics(joints: list[_Joint], values: np.ndarray) -> np.ndarray:
+    n_frames = values.shape[0]
+    positions = np.empty((n_frames, len(joints), 3))
+    rotations: dict[int, np.ndarray] = {}
+    column = 0
+    for index, joint in enumerate(joints):
+        columns = {channel: column + k for k, channel in enumerate(joint.channels)}
+        column += len(joint.channels)
+        translation = np.tile(joint.offset, (n_frames, 1))
+        for axis, letter in enumerate("XYZ"):
+            if f"{letter}position" in columns:
+                translation[:, axis] += values[:, columns[f"{letter}position"]]
+        rotation_channels = [c for c in joint.channels if c.endswith("rotation")]
+        # Listed left to right = applied last to first: reverse for euler_rotations.
+        angles = np.deg2rad(values[:, [columns[c] for c in reversed(rotation_channels)]])
+        local = euler_rotations(angles, "".join(c[0].lower() for c in reversed(rotation_channels)))
+        if joint.parent < 0:
+            positions[:, index] = translation
+            rotations[index] = local
+        else:
+            parent_rotation = rotations[joint.parent]
+            positions[:, index] = positions[:, joint.parent] + np.einsum(
+                "nij,nj->ni", parent_rotation, translation)
+            rotations[index] = parent_rotation @ local
+    return positions
+
+
+def _rest_positions(joints: list[_Joint]) -> np.ndarray:
+    rest = np.zeros((len(joints), 3))
+    for index, joint in enumerate(joints):
+        if joint.parent >= 0:
+            rest[index] = rest[joint.parent] + joint.offset
+    return rest
