@@ -25,18 +25,40 @@ class JoinConfig:
 
 
 @dataclass(frozen=True)
+class GridConfig:
+    """The block grid of the spatial self-join."""
+
+    dims: int
+    seed: int
+
+
+@dataclass(frozen=True)
+class SparkConfig:
+    """Spark session settings."""
+
+    master: str
+    partitions: int
+    conf: dict
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole validated configuration."""
 
     join: JoinConfig
+    grid: GridConfig
+    spark: SparkConfig
     library: Path
     out: Path
 
 
 _SCHEMA = {
     "join": {"eps": (int, float), "l": (int,), "delta": (int, float), "method": (str,)},
+    "grid": {"dims": (int,), "seed": (int,)},
     "paths": {"library": (str,), "out": (str,)},
+    "spark": {"master": (str,), "partitions": (int,), "conf": (dict,)},
 }
+_MAX_GRID_DIMS = 6
 
 
 def load_config(path: str | Path | None = None, **overrides) -> Config:
@@ -47,7 +69,8 @@ def load_config(path: str | Path | None = None, **overrides) -> Config:
     path : str or Path, optional
         TOML file; default ``conf/default.toml``.
     **overrides
-        ``eps``, ``l``, ``delta``, ``method``, ``library``, ``out``; None means "keep the file's".
+        ``eps``, ``l``, ``delta``, ``method``, ``dims``, ``library``, ``out``, ``master``,
+        ``partitions``; None means "keep the file's".
 
     Returns
     -------
@@ -102,6 +125,20 @@ def _build(flat: dict, path: Path) -> Config:
         raise ConfigError(f"join.delta must be a finite number > 0, got {delta!r}")
     if method not in METHODS:
         raise ConfigError(f"join.method must be one of {sorted(METHODS)}, got {method!r}")
+    dims, seed, partitions = flat["dims"], flat["seed"], flat["partitions"]
+    if isinstance(dims, bool) or not isinstance(dims, int) or not 1 <= dims <= _MAX_GRID_DIMS:
+        raise ConfigError(f"grid.dims must be an integer from 1 to {_MAX_GRID_DIMS}, got {dims!r}")
+    if isinstance(partitions, bool) or not isinstance(partitions, int) or partitions < 0:
+        raise ConfigError(f"spark.partitions must be an integer >= 0, got {partitions!r}")
+    for key, value in flat["conf"].items():
+        if isinstance(value, dict) or isinstance(value, list):
+            raise ConfigError(f"spark.conf.{key} must be a string, number or boolean")
     root = DEFAULT_CONFIG.parents[1]
     resolve = lambda p: Path(p) if Path(p).is_absolute() else root / p  # noqa: E731
-    return Config(JoinConfig(float(eps), int(l), float(delta), method), resolve(flat["library"]), resolve(flat["out"]))
+    return Config(
+        JoinConfig(float(eps), int(l), float(delta), method),
+        GridConfig(int(dims), int(seed)),
+        SparkConfig(str(flat["master"]), int(partitions), dict(flat["conf"])),
+        resolve(flat["library"]),
+        resolve(flat["out"]),
+    )

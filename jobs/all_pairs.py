@@ -1,0 +1,256 @@
+"""The all-pairs job: library -> sequences -> blocks -> grid join -> pair filter -> connections.
+
+Run it embedded (``wtsj all-pairs --library DIR --out DIR``) or through ``spark-submit``::
+
+    PYSPARK_PYTHON=.venv/bin/python .venv/bin/spark-submit \\
+        --packages io.delta:delta-spark_2.13:4.1.0 jobs/all_pairs.py --library DIR --out DIR
+
+Runs are incremental and idempotent: only sequences not yet joined under the run's (eps, l, delta)
+are joined against all others; every table change is one Delta transaction, and a run that died
+part-way is rolled back (its connections and markers deleted) before the next run starts.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import uuid
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+if __package__ in (None, ""):  # launched as a file by spark-submit
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from jobs import tables  # noqa: E402
+from jobs.config import Config, ConfigError, load_config  # noqa: E402
+from jobs.schemas import BLOCKS, JOINED, RUNS, SEQUENCES  # noqa: E402
+
+
+@dataclass
+class RunSummary:
+    """What one run did; printed at the end and stored in the ``runs`` table."""
+
+    run_id: str
+    status: str = "started"
+    sequences_total: int = 0
+    sequences_new: int = 0
+    sequences_error: int = 0
+    errors: list = field(default_factory=list)
+    pairs_considered: int = 0
+    pairs_after_grid: int = 0
+    pairs_after_filter: int = 0
+    connectable_pairs: int = 0
+    connections: int = 0
+    seconds: float = 0.0
+
+    def lines(self) -> list[str]:
+        """Human-readable summary lines."""
+        pruned_grid = self.pairs_considered - self.pairs_after_grid
+        pruned_filter = self.pairs_after_grid - self.pairs_after_filter
+        out = [
+            f"run {self.run_id}: {self.status}",
+            f"  sequences: {self.sequences_total} ok, {self.sequences_new} new, {self.sequences_error} with errors",
+            f"  pairs considered: {self.pairs_considered}",
+            f"  pruned by the grid join: {pruned_grid}; by the block filter: {pruned_filter}; joined: {self.pairs_after_filter}",
+            f"  connectable pairs: {self.connectable_pairs}; connections: {self.connections}",
+            f"  time: {self.seconds:.1f} s",
+        ]
+        out += [f"  error: {e}" for e in self.errors]
+        return out
+
+
+def _sql_str(value: str) -> str:
+    return "'" + str(value).replace("'", "''") + "'"
+
+
+def _params_condition(j) -> str:
+    return f"eps = {j.eps!r} AND l = {j.l} AND delta = {j.delta!r}"
+
+
+def recover_incomplete_runs(spark, out) -> list[str]:
+    """Roll back runs that started but never finished: delete their rows, mark them aborted.
+
+    Returns
+    -------
+    list of str
+        The run ids rolled back.
+    """
+    if not tables.is_table(spark, out, "runs"):
+        return []
+    stale = [r.run_id for r in tables.read_table(spark, out, "runs", RUNS).where("status = 'started'").collect()]
+    if stale:
+        ids = ", ".join(_sql_str(r) for r in stale)
+        tables.delete_where(spark, out, "connections", f"run_id IN ({ids})")
+        tables.delete_where(spark, out, "joined", f"run_id IN ({ids})")
+        tables.update_where(spark, out, "runs", f"run_id IN ({ids})", {"status": "'aborted'"})
+    return stale
+
+
+def run_all_pairs(spark, config: Config, *, partitions: int | None = None, log=print) -> RunSummary:
+    """Run the job once over ``config.library`` into ``config.out``.
+
+    Parameters
+    ----------
+    spark : pyspark.sql.SparkSession
+    config : Config
+        Parameters and paths.
+    partitions : int, optional
+        Tasks for the join stage (default: 4 x default parallelism).
+    log : callable
+        Receives progress lines.
+
+    Returns
+    -------
+    RunSummary
+    """
+    from pyspark.sql import functions as F
+
+    from jobs.grid_join import fit_projection, grid_block_pairs
+    from jobs.ingest import ingest, list_library
+    from jobs.join_pairs import join_candidate_pairs
+    from jobs.pair_filter import filter_pairs
+    from jobs.summarize import summarize_sequences
+
+    started = time.perf_counter()
+    j, out = config.join, str(config.out)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    rolled_back = recover_incomplete_runs(spark, out)
+    if rolled_back:
+        log(f"rolled back unfinished runs: {', '.join(rolled_back)}")
+    run_id = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S") + "-" + uuid.uuid4().hex[:8]
+    summary = RunSummary(run_id)
+    partitions = partitions or 4 * spark.sparkContext.defaultParallelism
+
+    # Stage 1: ingest the files the sequences table does not know yet.
+    files = list_library(spark, config.library)
+    known = tables.read_table(spark, out, "sequences", SEQUENCES).select("seq_id", "status", "error")
+    fresh = files.join(known.select("seq_id"), "seq_id", "left_anti")
+    if not fresh.isEmpty():
+        tables.append(ingest(fresh, run_id), out, "sequences")
+        known = tables.read_table(spark, out, "sequences", SEQUENCES).select("seq_id", "status", "error")
+    listed = files.select("seq_id")
+    status = known.join(listed, "seq_id").cache()
+    ok_ids = sorted(r.seq_id for r in status.where("status = 'ok'").collect())
+    summary.errors = [f"{r.seq_id}: {r.error}" for r in status.where("status = 'error'").orderBy("seq_id").collect()]
+    summary.sequences_error = len(summary.errors)
+    summary.sequences_total = len(ok_ids)
+    joined = tables.read_table(spark, out, "joined", JOINED).where(_params_condition(j))
+    done = {r.seq_id for r in joined.select("seq_id").collect()}
+    new_ids = [s for s in ok_ids if s not in done]
+    summary.sequences_new = len(new_ids)
+    old = len(ok_ids) - len(new_ids)
+    summary.pairs_considered = len(ok_ids) * (len(ok_ids) - 1) // 2 - old * (old - 1) // 2
+    if not new_ids:
+        summary.status = "nothing new"
+        summary.seconds = time.perf_counter() - started
+        return summary
+
+    run_row = spark.createDataFrame(
+        [(run_id, "started", datetime.now(timezone.utc), None, str(config.library), j.eps, j.l, j.delta,
+          j.method, config.grid.dims, None, None, None, None, None, None, None, None, None, None)],
+        RUNS,
+    )
+    tables.append(run_row, out, "runs")
+
+    # Stage 2: blocks of every ok sequence (computed once per sequence and delta).
+    blocks = tables.read_table(spark, out, "blocks", BLOCKS).where(F.col("delta") == j.delta)
+    have = {r.seq_id for r in blocks.select("seq_id").distinct().collect()}
+    missing = [s for s in ok_ids if s not in have]
+    if missing:
+        seqs = tables.read_table(spark, out, "sequences", SEQUENCES).where(F.col("status") == "ok")
+        seqs = seqs.where(F.col("seq_id").isin(missing))
+        tables.append(summarize_sequences(seqs, j.delta), out, "blocks")
+        blocks = tables.read_table(spark, out, "blocks", BLOCKS).where(F.col("delta") == j.delta)
+    blocks = blocks.where(F.col("seq_id").isin(ok_ids))
+
+    # Stage 3: grid-bucketed spatial self-join of block references.
+    projection = fit_projection(blocks, config.grid.dims, config.grid.seed)
+    incremental = len(new_ids) < len(ok_ids)
+    pairs = grid_block_pairs(spark, blocks, j.eps, j.delta, projection, new_ids if incremental else None).cache()
+    summary.pairs_after_grid = pairs.select("seq_a", "seq_b").distinct().count()
+
+    # Stage 4: block-level filter per sequence pair.
+    survivors = filter_pairs(pairs, j.l).cache()
+    summary.pairs_after_filter = survivors.count()
+
+    # Stage 5: the join itself, appended in one transaction.
+    seq_path = tables.table_path(out, "sequences")
+    connections = join_candidate_pairs(survivors, seq_path, j.eps, j.l, j.delta, j.method, run_id, partitions).cache()
+    counts = connections.agg(F.count("*").alias("n"), F.countDistinct("seq_a", "seq_b").alias("pairs")).first()
+    summary.connections, summary.connectable_pairs = int(counts.n), int(counts.pairs)
+    tables.append(connections, out, "connections")
+    marks = spark.createDataFrame([(s, j.eps, j.l, j.delta, run_id) for s in new_ids], JOINED)
+    tables.append(marks, out, "joined")
+    for df in (pairs, survivors, connections, status):
+        df.unpersist()
+
+    summary.status = "done"
+    summary.seconds = time.perf_counter() - started
+    values = {
+        "status": "'done'", "finished_at": "current_timestamp()",
+        "sequences_total": str(summary.sequences_total), "sequences_new": str(summary.sequences_new),
+        "sequences_error": str(summary.sequences_error), "pairs_considered": str(summary.pairs_considered),
+        "pairs_after_grid": str(summary.pairs_after_grid), "pairs_after_filter": str(summary.pairs_after_filter),
+        "connectable_pairs": str(summary.connectable_pairs), "connections": str(summary.connections),
+        "seconds": repr(summary.seconds),
+        "projection": "array(" + ", ".join(repr(float(v)) for v in projection.ravel()) + ")",
+    }
+    tables.update_where(spark, out, "runs", f"run_id = {_sql_str(run_id)}", values)
+    return summary
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Argument parser shared by ``spark-submit jobs/all_pairs.py`` and ``wtsj all-pairs``."""
+    parser = argparse.ArgumentParser(
+        prog="all_pairs.py", description="Join every pair of a mocap library; write connections to Delta."
+    )
+    add_arguments(parser)
+    return parser
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the all-pairs options to ``parser``."""
+    parser.add_argument("--library", type=Path, help="mocap library folder (config paths.library)")
+    parser.add_argument("--out", type=Path, help="results folder (config paths.out)")
+    parser.add_argument("--config", type=Path, help="TOML config (default: conf/default.toml)")
+    parser.add_argument("--master", help="Spark master URL (config spark.master; ignored under spark-submit)")
+    parser.add_argument("--eps", type=float, help="matching threshold (config join.eps)")
+    parser.add_argument("-l", "--min-length", dest="l", type=int, help="minimum score (config join.l)")
+    parser.add_argument("--delta", type=float, help="block radius (config join.delta)")
+    parser.add_argument("--method", choices=["flood", "skywave"], help="refinement (config join.method)")
+    parser.add_argument("--partitions", type=int, help="tasks of the join stage (config spark.partitions)")
+
+
+def run_from_args(args) -> int:
+    """Load the config from parsed arguments, run the job, print the summary; return exit status."""
+    import os
+
+    from jobs.session import EnvironmentProblem, build_session
+
+    try:
+        config = load_config(
+            args.config, eps=args.eps, l=args.l, delta=args.delta, method=args.method,
+            library=args.library.resolve() if args.library else None,
+            out=args.out.resolve() if args.out else None,
+            master=args.master, partitions=args.partitions,
+        )
+        if not Path(config.library).is_dir():
+            raise ConfigError(f"library folder not found: {config.library}")
+        under_submit = "PYSPARK_GATEWAY_PORT" in os.environ and not args.master
+        spark = build_session(None if under_submit else config.spark.master, conf=config.spark.conf)
+    except (ConfigError, EnvironmentProblem, ValueError) as exc:
+        print(f"wtsj: {exc}", file=sys.stderr)
+        return 1
+    summary = run_all_pairs(spark, config, partitions=config.spark.partitions or None)
+    print("\n".join(summary.lines()))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point for ``spark-submit jobs/all_pairs.py``."""
+    return run_from_args(build_parser().parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,187 @@
+"""Stage 3: grid-bucketed spatial self-join of block references -> matching block pairs.
+
+References are projected onto k orthonormal axes (the leading principal axes of a sample of the
+references); projections never increase distances, so two references within ``t = eps + 2 delta``
+fall in the same or adjacent cells of side ``t``. Cells meet their 3^k neighbours through an
+equi-join on cell keys; inside each pair of neighbouring cells the exact 30-dim test keeps the
+block pairs within ``t`` (the same exact test the core's block-wise join uses).
+"""
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator
+
+import numpy as np
+import pandas as pd
+
+from .schemas import BLOCK_PAIRS
+
+_SIDE_SLACK = 1e-6  # cells a hair wider than t: rounding in the projection can never split a pair
+_SAMPLE = 20000
+_CHUNK = 4096
+
+
+def fit_projection(blocks_df, dims: int, seed: int = 0) -> np.ndarray:
+    """Return a ``(dims, d)`` orthonormal projection: leading principal axes of sampled references.
+
+    Parameters
+    ----------
+    blocks_df : pyspark.sql.DataFrame
+        Rows of the ``blocks`` schema.
+    dims : int
+        Number of grid dimensions k.
+    seed : int
+        Sampling seed.
+
+    Returns
+    -------
+    numpy.ndarray
+        Rows are orthonormal; padded with random orthonormal axes if the sample is too small.
+    """
+    count = blocks_df.count()
+    fraction = min(1.0, _SAMPLE / max(count, 1))
+    refs = [r.ref for r in blocks_df.select("ref").sample(False, fraction, seed).limit(_SAMPLE).collect()]
+    dim = len(refs[0]) if refs else int(blocks_df.select("ref").first().ref.__len__())
+    rng = np.random.default_rng(seed)
+    basis = np.linalg.qr(rng.normal(size=(dim, dim)))[0].T
+    if len(refs) > 1:
+        X = np.asarray(refs, dtype=np.float64)
+        _, _, vt = np.linalg.svd(X - X.mean(axis=0), full_matrices=True)
+        basis = vt
+    return np.ascontiguousarray(basis[: min(dims, dim)])
+
+
+def cell_keys(refs: np.ndarray, projection: np.ndarray, side: float) -> np.ndarray:
+    """Return the ``(n, k)`` int64 grid cell of each reference."""
+    return np.floor((np.asarray(refs, dtype=np.float64) @ projection.T) / side).astype(np.int64)
+
+
+def cell_side(eps: float, delta: float) -> float:
+    """Return the grid cell side for a run: the block threshold, widened a hair."""
+    from wtsj_core.blockwise import block_threshold
+
+    return block_threshold(eps, delta, delta) * (1.0 + _SIDE_SLACK)
+
+
+def neighbour_cell_pairs(cells: list[tuple[int, ...]]) -> list[tuple[str, str]]:
+    """Every unordered pair of occupied cells that are equal or adjacent (Chebyshev distance <= 1).
+
+    Parameters
+    ----------
+    cells : list of tuple of int
+        Distinct occupied cells.
+
+    Returns
+    -------
+    list of (str, str)
+        Cell keys ``(a, b)`` with ``a <= b``, each unordered pair once.
+    """
+    occupied = {tuple(c) for c in cells}
+    offsets = list(itertools.product((-1, 0, 1), repeat=len(next(iter(occupied))))) if occupied else []
+    pairs = set()
+    for cell in occupied:
+        for off in offsets:
+            other = tuple(c + o for c, o in zip(cell, off))
+            if other in occupied:
+                a, b = sorted((_key(cell), _key(other)))
+                pairs.add((a, b))
+    return sorted(pairs)
+
+
+def _key(cell) -> str:
+    return ",".join(str(int(c)) for c in cell)
+
+
+def grid_block_pairs(spark, blocks_df, eps: float, delta: float, projection: np.ndarray, new_ids=None):
+    """All pairs of blocks of different sequences whose references are within ``eps + 2 delta``.
+
+    Parameters
+    ----------
+    spark : pyspark.sql.SparkSession
+    blocks_df : pyspark.sql.DataFrame
+        Rows of the ``blocks`` schema (one delta).
+    eps, delta : float
+        Join parameters.
+    projection : numpy.ndarray
+        ``(k, d)`` orthonormal rows from :func:`fit_projection`.
+    new_ids : collection of str, optional
+        Only pairs involving at least one of these sequences are produced (incremental runs).
+
+    Returns
+    -------
+    pyspark.sql.DataFrame
+        ``block_pairs`` rows oriented ``seq_a < seq_b``, each matching block pair exactly once.
+    """
+    from pyspark.sql import functions as F
+
+    from wtsj_core.blockwise import block_threshold
+
+    threshold = block_threshold(eps, delta, delta)
+    side = cell_side(eps, delta)
+    new = None if new_ids is None else sorted(set(new_ids))
+
+    def with_cells(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
+        for b in batches:
+            if len(b) == 0:
+                continue
+            keys = cell_keys(np.stack(b["ref"].to_numpy()), projection, side)
+            b = b.assign(len=(b["end"] - b["start"] + 1).astype(np.int32), cell=[_key(k) for k in keys])
+            yield b[["seq_id", "block_idx", "len", "ref", "cell"]]
+
+    celled = blocks_df.mapInPandas(
+        with_cells, "seq_id string, block_idx int, len int, ref array<float>, cell string"
+    ).cache()
+    cells = [tuple(int(v) for v in r.cell.split(",")) for r in celled.select("cell").distinct().collect()]
+    pair_rows = [(i, a, b) for i, (a, b) in enumerate(neighbour_cell_pairs(cells))]
+    if not pair_rows:
+        celled.unpersist()
+        return spark.createDataFrame([], BLOCK_PAIRS)
+    cell_pairs = spark.createDataFrame(pair_rows, "pair_id long, cell_a string, cell_b string")
+    side_a = celled.join(F.broadcast(cell_pairs), celled.cell == cell_pairs.cell_a).withColumn("side", F.lit(0))
+    side_b = (
+        celled.join(F.broadcast(cell_pairs.where("cell_a != cell_b")), celled.cell == cell_pairs.cell_b)
+        .withColumn("side", F.lit(1))
+    )
+    cols = ["pair_id", "side", "seq_id", "block_idx", "len", "ref"]
+    both = side_a.select(*cols).unionByName(side_b.select(*cols))
+
+    def exact_pairs(group: pd.DataFrame) -> pd.DataFrame:
+        return _exact_pairs(group, threshold, eps, new)
+
+    result = both.groupBy("pair_id").applyInPandas(exact_pairs, BLOCK_PAIRS)
+    return result
+
+
+def _exact_pairs(group: pd.DataFrame, threshold: float, eps: float, new) -> pd.DataFrame:
+    from wtsj_core.matching import _matching_matrix_checked
+
+    a = group[group.side == 0]
+    b = group[group.side == 1]
+    same_cell = len(b) == 0
+    if same_cell:
+        b = a
+    seq_x, seq_y = a.seq_id.to_numpy(), b.seq_id.to_numpy()
+    refs_x = np.stack(a.ref.to_numpy()).astype(np.float64)
+    refs_y = np.stack(b.ref.to_numpy()).astype(np.float64)
+    new_x = np.isin(seq_x, new) if new is not None else np.ones(len(a), bool)
+    new_y = np.isin(seq_y, new) if new is not None else np.ones(len(b), bool)
+    found = []
+    for start in range(0, len(a), _CHUNK):
+        M = _matching_matrix_checked(refs_x[start : start + _CHUNK], refs_y, threshold)
+        xi, yi = np.nonzero(M)
+        xi += start
+        keep = seq_x[xi] != seq_y[yi]
+        keep &= new_x[xi] | new_y[yi]
+        if same_cell:
+            keep &= seq_x[xi] < seq_y[yi]
+        found.append((xi[keep], yi[keep]))
+    xi = np.concatenate([f[0] for f in found]) if found else np.zeros(0, int)
+    yi = np.concatenate([f[1] for f in found]) if found else np.zeros(0, int)
+    swap = seq_x[xi] > seq_y[yi]
+    bx, lx = a.block_idx.to_numpy()[xi], a.len.to_numpy()[xi]
+    by, ly = b.block_idx.to_numpy()[yi], b.len.to_numpy()[yi]
+    return pd.DataFrame({
+        "seq_a": np.where(swap, seq_y[yi], seq_x[xi]), "blk_a": np.where(swap, by, bx).astype(np.int32),
+        "len_a": np.where(swap, ly, lx).astype(np.int32), "seq_b": np.where(swap, seq_x[xi], seq_y[yi]),
+        "blk_b": np.where(swap, bx, by).astype(np.int32), "len_b": np.where(swap, lx, ly).astype(np.int32),
+    })
