@@ -68,6 +68,16 @@ def _params_condition(j) -> str:
     return f"eps = {j.eps!r} AND l = {j.l} AND delta = {j.delta!r}"
 
 
+def _fault_injection_pause(point: str) -> None:
+    # Test hook for the crash-recovery test: WTSJ_FAULT_PAUSE=<point> makes the job announce the
+    # point in WTSJ_FAULT_MARKER and stop there, so the test can kill it at the worst moment.
+    import os
+
+    if os.environ.get("WTSJ_FAULT_PAUSE") == point:
+        Path(os.environ["WTSJ_FAULT_MARKER"]).write_text(point)
+        time.sleep(3600)
+
+
 def recover_incomplete_runs(spark, out) -> list[str]:
     """Roll back runs that started but never finished: delete their rows, mark them aborted.
 
@@ -180,6 +190,7 @@ def run_all_pairs(spark, config: Config, *, partitions: int | None = None, log=p
     counts = connections.agg(F.count("*").alias("n"), F.countDistinct("seq_a", "seq_b").alias("pairs")).first()
     summary.connections, summary.connectable_pairs = int(counts.n), int(counts.pairs)
     tables.append(connections, out, "connections")
+    _fault_injection_pause("after-connections")
     marks = spark.createDataFrame([(s, j.eps, j.l, j.delta, run_id) for s in new_ids], JOINED)
     tables.append(marks, out, "joined")
     for df in (pairs, survivors, connections, status):
@@ -222,7 +233,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--partitions", type=int, help="tasks of the join stage (config spark.partitions)")
 
 
-def run_from_args(args) -> int:
+def print_connections(spark, config: Config, limit_per_pair: int = 3) -> None:
+    """Print, per connectable pair, its longest connections under the config's parameters."""
+    from pyspark.sql import Window
+    from pyspark.sql import functions as F
+
+    from jobs.schemas import CONNECTIONS
+
+    conns = tables.read_table(spark, str(config.out), "connections", CONNECTIONS).where(_params_condition(config.join))
+    ranked = conns.withColumn(
+        "rank", F.row_number().over(Window.partitionBy("seq_a", "seq_b").orderBy(F.desc("score"), "a_start"))
+    )
+    counts = {(r.seq_a, r.seq_b): r["count"] for r in conns.groupBy("seq_a", "seq_b").count().collect()}
+    rows = ranked.where(F.col("rank") <= limit_per_pair).orderBy("seq_a", "seq_b", "rank").collect()
+    last = None
+    for r in rows:
+        if (r.seq_a, r.seq_b) != last:
+            last = (r.seq_a, r.seq_b)
+            print(f"{r.seq_a} x {r.seq_b}: {counts[last]} maximal connection(s); longest:")
+        print(f"  {r.seq_a}[{r.a_start}:{r.a_end}] ~ {r.seq_b}[{r.b_start}:{r.b_end}]  "
+              f"score {r.score}  time scale {r.time_scale:.3f}")
+
+
+def run_from_args(args, show_connections: bool = False) -> int:
     """Load the config from parsed arguments, run the job, print the summary; return exit status."""
     import os
 
@@ -242,8 +275,12 @@ def run_from_args(args) -> int:
     except (ConfigError, EnvironmentProblem, ValueError) as exc:
         print(f"wtsj: {exc}", file=sys.stderr)
         return 1
+    print(f"library {config.library} -> {config.out}; eps {config.join.eps}, l {config.join.l}, "
+          f"delta {config.join.delta}, method {config.join.method}")
     summary = run_all_pairs(spark, config, partitions=config.spark.partitions or None)
     print("\n".join(summary.lines()))
+    if show_connections:
+        print_connections(spark, config)
     return 0
 
 

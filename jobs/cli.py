@@ -2,10 +2,8 @@
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import sys
-import time
 from pathlib import Path
 
 from jobs.config import ConfigError, load_config
@@ -34,9 +32,16 @@ def build_parser() -> argparse.ArgumentParser:
     join.add_argument("q", type=Path, metavar="Q.amc", help="second recording (columns)")
     join.add_argument("--asf", type=Path, help="skeleton file (default: NN.asf beside each AMC file)")
     _add_join_options(join)
-    demo = commands.add_parser("demo", help="join every pair of the bundled sample library")
-    demo.add_argument("--library", type=Path, help="library folder (config paths.library)")
-    _add_join_options(demo)
+    all_pairs = commands.add_parser(
+        "all-pairs", help="run the Spark all-pairs job over a library, writing Delta tables"
+    )
+    from jobs.all_pairs import add_arguments
+
+    add_arguments(all_pairs)
+    demo = commands.add_parser(
+        "demo", help="run the all-pairs job on the bundled sample library and print what it found"
+    )
+    add_arguments(demo)
     return parser
 
 
@@ -71,42 +76,16 @@ def _run_join(args, config) -> int:
     return 0
 
 
-def _run_demo(args, config) -> int:
-    from wtsj_core import l_eps_join
-    from wtsj_core.mocap import iter_library, load_features
-
-    j = config.join
-    started = time.perf_counter()
-    sequences = {seq_id: load_features(path) for seq_id, path in iter_library(config.library)}
-    if len(sequences) < 2:
-        print(f"wtsj: the library {config.library} holds fewer than two sequences", file=sys.stderr)
-        return EXIT_FAILED
-    if args.format == "table":
-        frames = sum(len(f) for f in sequences.values())
-        print(f"library {config.library}: {len(sequences)} sequences, {frames} frames")
-        print(f"eps {j.eps}, l {j.l}, method {j.method}")
-    connectable = 0
-    for a, b in itertools.combinations(sorted(sequences), 2):
-        result = l_eps_join(sequences[a], sequences[b], j.eps, j.l, method=j.method)
-        connectable += bool(result)
-        _print_connections(f"{a} x {b}", result, args.format)
-    if args.format == "table":
-        pairs = len(sequences) * (len(sequences) - 1) // 2
-        print(f"{connectable} of {pairs} pairs connectable; {time.perf_counter() - started:.2f} s")
-    return 0
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the ``wtsj`` command; returns the process exit status."""
     args = build_parser().parse_args(argv)
-    library = getattr(args, "library", None)
+    if args.command in ("all-pairs", "demo"):
+        from jobs.all_pairs import run_from_args
+
+        return run_from_args(args, show_connections=args.command == "demo")
     try:
-        config = load_config(
-            args.config, eps=args.eps, l=args.l, method=args.method,
-            library=library.resolve() if library else None,
-        )
-        runner = {"join": _run_join, "demo": _run_demo}[args.command]
-        return runner(args, config)
+        config = load_config(args.config, eps=args.eps, l=args.l, method=args.method)
+        return _run_join(args, config)
     except (ConfigError, ValueError, OSError) as exc:
         print(f"wtsj: {exc}", file=sys.stderr)
         return EXIT_FAILED

@@ -33,3 +33,16 @@ def figure5():
         for col in cols:
             M[row - 1, col - 1] = True
     return M, 5, [Connection(1, 5, 1, 6)]
+
+
+@pytest.fixture(scope="session")
+def spark():
+    """A real local Spark session with Delta Lake (2 cores, few shuffle partitions)."""
+    from jobs.session import build_session
+
+    session = build_session(
+        "local[2]", app_name="wtsj-tests",
+        conf={"spark.sql.shuffle.partitions": 4, "spark.default.parallelism": 2, "spark.driver.memory": "3g"},
+    )
+    yield session
+    session.stop()

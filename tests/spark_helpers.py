@@ -1,0 +1,68 @@
+"""Helpers for the Spark job tests: configs, expected answers from the core, table reads."""
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+
+from jobs.config import load_config
+from jobs.ingest import FEATURE_DIM, library_files, read_feature_file
+from wtsj_core import l_eps_join
+from wtsj_core.mocap import load_features
+
+from .smooth import plant, random_walk
+
+
+def job_config(library, out, **overrides):
+    """The default config pointed at ``library`` / ``out``, with test-sized Spark settings."""
+    return load_config(None, library=Path(library), out=Path(out), partitions=4, **overrides)
+
+
+def library_features(library) -> dict[str, np.ndarray]:
+    """Features of every readable sequence of a library, the way the job reads them."""
+    feats = {}
+    for seq_id, path in library_files(library):
+        try:
+            f = read_feature_file(path) if path.suffix == ".npy" else load_features(path)
+        except ValueError:
+            continue
+        if f.shape[1] == FEATURE_DIM:
+            feats[seq_id] = f
+    return feats
+
+
+def expected_connections(features: dict, eps, l, pairs=None) -> set[tuple]:
+    """Loop the core's pair-wise l_eps_join over every pair: the answer the job must equal."""
+    rows = set()
+    for a, b in pairs or itertools.combinations(sorted(features), 2):
+        for c in l_eps_join(features[a], features[b], eps, l):
+            rows.add((a, b, c.p_start, c.p_end, c.q_start, c.q_end, c.score))
+    return rows
+
+
+def job_connections(spark, out, eps=0.25, l=60, delta=0.1) -> list[tuple]:
+    """Connections rows of ``out`` for one parameter set, as tuples (duplicates kept)."""
+    df = spark.read.format("delta").load(str(Path(out) / "connections"))
+    df = df.where(f"eps = {eps!r} AND l = {l} AND delta = {delta!r}")
+    return [tuple(r) for r in df.select("seq_a", "seq_b", "a_start", "a_end", "b_start", "b_end", "score").collect()]
+
+
+def write_walk_library(folder: Path, n: int, seed: int = 0, length=(300, 600)) -> Path:
+    """A synthetic .npy library of smooth walks in which neighbours share planted warped segments."""
+    folder.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    seqs = [random_walk(rng, int(rng.integers(*length)), 30, 0.012) for _ in range(n)]
+    for k in range(1, n):
+        seqs[k] = plant(rng, seqs[k - 1], seqs[k], 150, float(rng.uniform(0.75, 1.25)), jitter=0.002)
+    for k, seq in enumerate(seqs):
+        np.save(folder / f"walk_{k:02d}.npy", seq.astype(np.float32))
+    return folder
+
+
+def delta_versions(out) -> dict[str, int]:
+    """Number of commits of each Delta table under ``out``."""
+    return {
+        p.parent.name: len(list(p.glob("*.json")))
+        for p in Path(out).glob("*/_delta_log")
+    }

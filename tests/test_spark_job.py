@@ -1,0 +1,123 @@
+"""The Spark all-pairs job, run for real in local mode, against the core looped over all pairs."""
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jobs.all_pairs import run_all_pairs
+
+from .mocap_helpers import SAMPLE, cmu_dir  # noqa: F401  (fixture)
+from .spark_helpers import (
+    delta_versions, expected_connections, job_config, job_connections, library_features,
+    write_walk_library,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_dir, tmp_path):  # noqa: F811
+    summary = run_all_pairs(spark, job_config(cmu_dir, tmp_path / "out"))
+    got = job_connections(spark, tmp_path / "out")
+    expected = expected_connections(library_features(cmu_dir), 0.25, 60)
+    assert len(got) == len(set(got)), "duplicate connection rows"
+    assert set(got) == expected and len(expected) > 0
+    assert summary.status == "done" and summary.sequences_total == 24 and summary.pairs_considered == 276
+    assert summary.pairs_after_filter <= summary.pairs_after_grid <= summary.pairs_considered
+    assert summary.connectable_pairs == len({(a, b) for a, b, *_ in expected})
+
+
+def test_synthetic_library_incremental_equals_full_recompute(spark, tmp_path):
+    full_lib = write_walk_library(tmp_path / "lib", 7, seed=1)
+    grow_lib = tmp_path / "grow"
+    grow_lib.mkdir()
+    files = sorted(full_lib.glob("*.npy"))
+    for f in files[:4]:
+        shutil.copy(f, grow_lib / f.name)
+    out = tmp_path / "inc"
+    first = run_all_pairs(spark, job_config(grow_lib, out))
+    for f in files[4:]:
+        shutil.copy(f, grow_lib / f.name)
+    second = run_all_pairs(spark, job_config(grow_lib, out))
+    assert (first.sequences_new, second.sequences_new) == (4, 3)
+    assert second.pairs_considered == 21 - 6
+    full = run_all_pairs(spark, job_config(full_lib, tmp_path / "full"))
+    inc_rows = job_connections(spark, out)
+    assert len(inc_rows) == len(set(inc_rows))
+    assert set(inc_rows) == set(job_connections(spark, tmp_path / "full"))
+    assert set(inc_rows) == expected_connections(library_features(full_lib), 0.25, 60)
+    assert full.connectable_pairs >= 6  # the planted chain connects neighbours
+
+    before = delta_versions(out)
+    again = run_all_pairs(spark, job_config(grow_lib, out))
+    assert again.status == "nothing new" and delta_versions(out) == before
+
+
+def test_other_parameters_are_kept_apart(spark, tmp_path):
+    lib = write_walk_library(tmp_path / "lib", 4, seed=2)
+    out = tmp_path / "out"
+    run_all_pairs(spark, job_config(lib, out))
+    default_rows = set(job_connections(spark, out))
+    other = run_all_pairs(spark, job_config(lib, out, eps=0.3, l=40))
+    assert other.status == "done" and other.sequences_new == 4
+    assert set(job_connections(spark, out)) == default_rows
+    feats = library_features(lib)
+    assert set(job_connections(spark, out, eps=0.3, l=40)) == expected_connections(feats, 0.3, 40)
+
+
+def test_malformed_files_become_error_rows_and_the_job_goes_on(spark, tmp_path):
+    lib = tmp_path / "lib" / "subjects" / "02"
+    lib.mkdir(parents=True)
+    source = SAMPLE / "subjects" / "02"
+    for name in ("02.asf", "02_01.amc", "02_02.amc"):
+        shutil.copy(source / name, lib / name)
+    text = (source / "02_03.amc").read_bytes()
+    (lib / "02_09.amc").write_bytes(text[: len(text) // 2])  # truncated mid-frame
+    bad = np.zeros((100, 30), dtype=np.float32)
+    bad[7, 3] = np.nan
+    np.save(lib / "nan_frames.npy", bad)
+    np.save(lib / "wrong_dim.npy", np.zeros((100, 12), dtype=np.float32))
+    summary = run_all_pairs(spark, job_config(tmp_path / "lib", tmp_path / "out"))
+    assert summary.status == "done" and summary.sequences_total == 2 and summary.sequences_error == 3
+    errors = "\n".join(summary.errors)
+    assert "02_09" in errors and "nan_frames: nan_frames.npy: frame 7 is not finite" in errors
+    assert "12 features per frame" in errors
+    rows = spark.read.format("delta").load(str(tmp_path / "out" / "sequences")).where("status = 'error'")
+    assert {r.seq_id for r in rows.collect()} == {"02_09", "nan_frames", "wrong_dim"}
+    feats = library_features(tmp_path / "lib")
+    assert set(job_connections(spark, tmp_path / "out")) == expected_connections(feats, 0.25, 60)
+
+
+def test_a_killed_run_leaves_no_duplicates_or_half_written_rows(spark, tmp_path):
+    lib = write_walk_library(tmp_path / "lib", 4, seed=3)
+    out = tmp_path / "out"
+    marker = tmp_path / "paused"
+    env = dict(os.environ, WTSJ_FAULT_PAUSE="after-connections", WTSJ_FAULT_MARKER=str(marker))
+    cmd = [sys.executable, "-m", "jobs.cli", "all-pairs", "--library", str(lib), "--out", str(out),
+           "--master", "local[1]", "--partitions", "2"]
+    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300
+        while not marker.exists():
+            assert proc.poll() is None, "the job ended before reaching the pause point"
+            assert time.monotonic() < deadline, "the job never reached the pause point"
+            time.sleep(0.5)
+        assert len(job_connections(spark, out)) > 0  # connections were committed when it died
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    summary = run_all_pairs(spark, job_config(lib, out))
+    assert summary.status == "done" and summary.sequences_new == 4
+    rows = job_connections(spark, out)
+    assert len(rows) == len(set(rows))
+    assert set(rows) == expected_connections(library_features(lib), 0.25, 60)
+    runs = {r.status for r in spark.read.format("delta").load(str(out / "runs")).collect()}
+    assert runs == {"aborted", "done"}
