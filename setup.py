@@ -11,6 +11,12 @@ INSTALL_REQUIRES = [
     "numba==0.68.1",
     "llvmlite==0.50.0",
     "matplotlib==3.11.2",
+    "pyspark==4.1.1",
+    "delta-spark==4.1.0",
+    "pyarrow==26.0.1",
+    "pandas==2.3.3",
+    "deltalake==1.7.0",
+    "duckdb==2.0.1",
 ]
 
 setup(
