@@ -78,22 +78,52 @@ def _fault_injection_pause(point: str) -> None:
         time.sleep(3600)
 
 
+def _statuses(spark, out) -> dict[str, tuple]:
+    """``seq_id -> (status, error, n_frames)`` of every ingested file."""
+    rows = tables.read_table(spark, out, "sequences", SEQUENCES).select("seq_id", "status", "error", "n_frames")
+    return {r.seq_id: (r.status, r.error, r.n_frames) for r in rows.collect()}
+
+
+def _run_row(spark, run_id: str, config: Config, summary: RunSummary, projection=None):
+    """One row of the append-only ``runs`` log (a run has a 'started' row, then 'done' or 'aborted')."""
+    j = config.join
+    finished = datetime.now(timezone.utc) if summary.status != "started" else None
+    counts = (
+        summary.sequences_total, summary.sequences_new, summary.sequences_error, summary.pairs_considered,
+        summary.pairs_after_grid, summary.pairs_after_filter, summary.connectable_pairs, summary.connections,
+        summary.seconds,
+    )
+    proj = None if projection is None else [float(v) for v in projection.ravel()]
+    row = (run_id, summary.status, datetime.now(timezone.utc), finished, str(config.library), j.eps, j.l,
+           j.delta, j.method, config.grid.dims, *counts, proj)
+    return spark.createDataFrame([row], RUNS)
+
+
 def recover_incomplete_runs(spark, out) -> list[str]:
-    """Roll back runs that started but never finished: delete their rows, mark them aborted.
+    """Roll back runs that started but never finished: delete their rows, log them as aborted.
+
+    The ``runs`` table is an append-only log; a run whose only row is 'started' died part-way.
 
     Returns
     -------
     list of str
         The run ids rolled back.
     """
+    from pyspark.sql import functions as F
+
     if not tables.is_table(spark, out, "runs"):
         return []
-    stale = [r.run_id for r in tables.read_table(spark, out, "runs", RUNS).where("status = 'started'").collect()]
+    runs = tables.read_table(spark, out, "runs", RUNS)
+    ended = runs.where("status != 'started'").select("run_id")
+    stale_rows = runs.where("status = 'started'").join(ended, "run_id", "left_anti").collect()
+    stale = sorted(r.run_id for r in stale_rows)
     if stale:
         ids = ", ".join(_sql_str(r) for r in stale)
         tables.delete_where(spark, out, "connections", f"run_id IN ({ids})")
         tables.delete_where(spark, out, "joined", f"run_id IN ({ids})")
-        tables.update_where(spark, out, "runs", f"run_id IN ({ids})", {"status": "'aborted'"})
+        aborted = runs.where(F.col("run_id").isin(stale) & (F.col("status") == "started"))
+        tables.append(aborted.withColumn("status", F.lit("aborted")).withColumn("finished_at", F.current_timestamp()),
+                      out, "runs")
     return stale
 
 
@@ -132,17 +162,17 @@ def run_all_pairs(spark, config: Config, *, partitions: int | None = None, log=p
     summary = RunSummary(run_id)
     partitions = partitions or 4 * spark.sparkContext.defaultParallelism
 
-    # Stage 1: ingest the files the sequences table does not know yet.
+    # Stage 1: ingest the files the sequences table does not know yet (set logic on the driver:
+    # the library listing and the ids/statuses are small).
     files = list_library(spark, config.library)
-    known = tables.read_table(spark, out, "sequences", SEQUENCES).select("seq_id", "status", "error")
-    fresh = files.join(known.select("seq_id"), "seq_id", "left_anti")
-    if not fresh.isEmpty():
-        tables.append(ingest(fresh, run_id), out, "sequences")
-        known = tables.read_table(spark, out, "sequences", SEQUENCES).select("seq_id", "status", "error")
-    listed = files.select("seq_id")
-    status = known.join(listed, "seq_id").cache()
-    ok_ids = sorted(r.seq_id for r in status.where("status = 'ok'").collect())
-    summary.errors = [f"{r.seq_id}: {r.error}" for r in status.where("status = 'error'").orderBy("seq_id").collect()]
+    listed = {r.seq_id for r in files.select("seq_id").collect()}
+    known = _statuses(spark, out)
+    fresh = sorted(listed - set(known))
+    if fresh:
+        tables.append(ingest(files.where(F.col("seq_id").isin(fresh)), run_id), out, "sequences")
+        known = _statuses(spark, out)
+    ok_ids = sorted(s for s in listed if known[s][0] == "ok")
+    summary.errors = [f"{s}: {known[s][1]}" for s in sorted(listed) if known[s][0] == "error"]
     summary.sequences_error = len(summary.errors)
     summary.sequences_total = len(ok_ids)
     joined = tables.read_table(spark, out, "joined", JOINED).where(_params_condition(j))
@@ -156,12 +186,7 @@ def run_all_pairs(spark, config: Config, *, partitions: int | None = None, log=p
         summary.seconds = time.perf_counter() - started
         return summary
 
-    run_row = spark.createDataFrame(
-        [(run_id, "started", datetime.now(timezone.utc), None, str(config.library), j.eps, j.l, j.delta,
-          j.method, config.grid.dims, None, None, None, None, None, None, None, None, None, None)],
-        RUNS,
-    )
-    tables.append(run_row, out, "runs")
+    tables.append(_run_row(spark, run_id, config, summary), out, "runs")
 
     # Stage 2: blocks of every ok sequence (computed once per sequence and delta).
     blocks = tables.read_table(spark, out, "blocks", BLOCKS).where(F.col("delta") == j.delta)
@@ -175,7 +200,8 @@ def run_all_pairs(spark, config: Config, *, partitions: int | None = None, log=p
     blocks = blocks.where(F.col("seq_id").isin(ok_ids))
 
     # Stage 3: grid-bucketed spatial self-join of block references.
-    projection = fit_projection(blocks, config.grid.dims, config.grid.seed)
+    total_frames = sum(known[s][2] for s in ok_ids)
+    projection = fit_projection(blocks, config.grid.dims, config.grid.seed, expected_rows=total_frames // 8)
     incremental = len(new_ids) < len(ok_ids)
     pairs = grid_block_pairs(spark, blocks, j.eps, j.delta, projection, new_ids if incremental else None).cache()
     summary.pairs_after_grid = pairs.select("seq_a", "seq_b").distinct().count()
@@ -193,21 +219,12 @@ def run_all_pairs(spark, config: Config, *, partitions: int | None = None, log=p
     _fault_injection_pause("after-connections")
     marks = spark.createDataFrame([(s, j.eps, j.l, j.delta, run_id) for s in new_ids], JOINED)
     tables.append(marks, out, "joined")
-    for df in (pairs, survivors, connections, status):
+    for df in (pairs, survivors, connections):
         df.unpersist()
 
     summary.status = "done"
     summary.seconds = time.perf_counter() - started
-    values = {
-        "status": "'done'", "finished_at": "current_timestamp()",
-        "sequences_total": str(summary.sequences_total), "sequences_new": str(summary.sequences_new),
-        "sequences_error": str(summary.sequences_error), "pairs_considered": str(summary.pairs_considered),
-        "pairs_after_grid": str(summary.pairs_after_grid), "pairs_after_filter": str(summary.pairs_after_filter),
-        "connectable_pairs": str(summary.connectable_pairs), "connections": str(summary.connections),
-        "seconds": repr(summary.seconds),
-        "projection": "array(" + ", ".join(repr(float(v)) for v in projection.ravel()) + ")",
-    }
-    tables.update_where(spark, out, "runs", f"run_id = {_sql_str(run_id)}", values)
+    tables.append(_run_row(spark, run_id, config, summary, projection), out, "runs")
     return summary
 
 

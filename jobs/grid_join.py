@@ -21,7 +21,7 @@ _SAMPLE = 20000
 _CHUNK = 4096
 
 
-def fit_projection(blocks_df, dims: int, seed: int = 0) -> np.ndarray:
+def fit_projection(blocks_df, dims: int, seed: int = 0, expected_rows: int | None = None) -> np.ndarray:
     """Return a ``(dims, d)`` orthonormal projection: leading principal axes of sampled references.
 
     Parameters
@@ -32,22 +32,29 @@ def fit_projection(blocks_df, dims: int, seed: int = 0) -> np.ndarray:
         Number of grid dimensions k.
     seed : int
         Sampling seed.
+    expected_rows : int, optional
+        Rough number of blocks, to sample about 20,000 of them by hash without counting first.
 
     Returns
     -------
     numpy.ndarray
         Rows are orthonormal; padded with random orthonormal axes if the sample is too small.
     """
-    count = blocks_df.count()
-    fraction = min(1.0, _SAMPLE / max(count, 1))
-    refs = [r.ref for r in blocks_df.select("ref").sample(False, fraction, seed).limit(_SAMPLE).collect()]
-    dim = len(refs[0]) if refs else int(blocks_df.select("ref").first().ref.__len__())
+    from pyspark.sql import functions as F
+
+    stride = max(1, (expected_rows or 0) // _SAMPLE)
+    picked = blocks_df.where(F.pmod(F.xxhash64("seq_id", "block_idx", F.lit(seed)), F.lit(stride)) == 0)
+    refs = [r.ref for r in picked.select("ref").limit(_SAMPLE).collect()]
+    if not refs:
+        refs = [r.ref for r in blocks_df.select("ref").limit(_SAMPLE).collect()]
+    dim = len(refs[0])
     rng = np.random.default_rng(seed)
     basis = np.linalg.qr(rng.normal(size=(dim, dim)))[0].T
     if len(refs) > 1:
         X = np.asarray(refs, dtype=np.float64)
-        _, _, vt = np.linalg.svd(X - X.mean(axis=0), full_matrices=True)
-        basis = vt
+        _, _, vt = np.linalg.svd(X - X.mean(axis=0), full_matrices=False)
+        # Few samples give fewer axes than d: complete them to an orthonormal basis.
+        basis = np.linalg.qr(np.vstack([vt, basis]).T)[0].T
     return np.ascontiguousarray(basis[: min(dims, dim)])
 
 

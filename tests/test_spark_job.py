@@ -119,5 +119,7 @@ def test_a_killed_run_leaves_no_duplicates_or_half_written_rows(spark, tmp_path)
     rows = job_connections(spark, out)
     assert len(rows) == len(set(rows))
     assert set(rows) == expected_connections(library_features(lib), 0.25, 60)
-    runs = {r.status for r in spark.read.format("delta").load(str(out / "runs")).collect()}
-    assert runs == {"aborted", "done"}
+    log = {}
+    for r in spark.read.format("delta").load(str(out / "runs")).collect():
+        log.setdefault(r.run_id, set()).add(r.status)
+    assert sorted(map(sorted, log.values())) == [["aborted", "started"], ["done", "started"]]
