@@ -39,10 +39,3 @@ def delete_where(spark, out, name: str, condition: str) -> None:
 
     if is_table(spark, out, name):
         DeltaTable.forPath(spark, table_path(out, name)).delete(condition)
-
-
-def update_where(spark, out, name: str, condition: str, values: dict) -> None:
-    """Set columns to SQL expressions ``values`` on the rows matching ``condition``."""
-    from delta.tables import DeltaTable
-
-    DeltaTable.forPath(spark, table_path(out, name)).update(condition, values)
