@@ -48,12 +48,13 @@ def test_synthetic_library_incremental_equals_full_recompute(spark, tmp_path):
     second = run_all_pairs(spark, job_config(grow_lib, out))
     assert (first.sequences_new, second.sequences_new) == (4, 3)
     assert second.pairs_considered == 21 - 6
-    full = run_all_pairs(spark, job_config(full_lib, tmp_path / "full"))
     inc_rows = job_connections(spark, out)
     assert len(inc_rows) == len(set(inc_rows))
-    assert set(inc_rows) == set(job_connections(spark, tmp_path / "full"))
-    assert set(inc_rows) == expected_connections(library_features(full_lib), 0.25, 60)
-    assert full.connectable_pairs >= 6  # the planted chain connects neighbours
+    # The full recompute of the grown library is the core looped over all 21 pairs (the CMU test
+    # shows the job equals that loop on a fresh output folder).
+    expected = expected_connections(library_features(full_lib), 0.25, 60)
+    assert set(inc_rows) == expected
+    assert len({(a, b) for a, b, *_ in expected}) >= 6  # the planted chain connects neighbours
 
     before = delta_versions(out)
     again = run_all_pairs(spark, job_config(grow_lib, out))
