@@ -109,3 +109,35 @@ def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float) -> tupl
     out = np.zeros(shape, dtype=np.uint8)
     computed = _fill_region(P, Q, sP.start, sP.end, sQ.start, sQ.end, B, a0, a1, b0, b1, eps * eps, out)
     return out, int(computed)
+
+
+def matched_blocks_may_connect(blk_a, blk_b, len_a, len_b, l: int) -> bool:
+    """Block-level filter (Lemma 4.1 with block lengths) on a sparse set of matched block pairs.
+
+    Parameters
+    ----------
+    blk_a, blk_b : array_like of int
+        Block indices of each matched pair in the two sequences.
+    len_a, len_b : array_like of int
+        Frames covered by those blocks (only matched blocks' lengths can count in a run).
+    l : int
+        Minimum score in frames.
+
+    Returns
+    -------
+    bool
+        False if no l-connection can exist (the pair can be skipped); the join of the pair would
+        then return nothing, because it runs the same filter on the same block matrix.
+    """
+    blk_a = np.asarray(blk_a, dtype=np.int64)
+    blk_b = np.asarray(blk_b, dtype=np.int64)
+    if blk_a.size == 0:
+        return False
+    rows, cols = int(blk_a.max()) + 1, int(blk_b.max()) + 1
+    B = np.zeros((rows, cols), dtype=np.uint8)
+    B[blk_a, blk_b] = 1
+    row_w = np.ones(rows, dtype=np.int64)
+    col_w = np.ones(cols, dtype=np.int64)
+    row_w[blk_a] = np.asarray(len_a, dtype=np.int64)
+    col_w[blk_b] = np.asarray(len_b, dtype=np.int64)
+    return _candidate_regions(B, l, row_w, col_w).shape[0] > 0
