@@ -1,0 +1,476 @@
+"""Online query: join a new recording with a library through an in-memory index of block references.
+
+:class:`BlockIndex` holds the library's features, block summaries and the job's grid (the run's
+stored projection, cells of side :func:`jobs.grid_join.cell_side`). A query
+
+1. summarizes the recording with the run's delta (:func:`wtsj_core.summarize`);
+2. looks its block references up in the grid: a query block meets the library blocks of its 3^k
+   neighbour cells (Chebyshev distance <= 1 between cell keys). The library's references are
+   stored sorted by cell, so each row of cells (equal first k-1 coordinates) is one contiguous
+   slice, streamed once per query in cache-sized chunks; a conservative float32 prefilter, then
+   the exact 30-dim test (``_matching_matrix_checked`` with
+   :func:`wtsj_core.blockwise.block_threshold`) keep the block pairs that may hold matching
+   frames. Projections never increase distances, so no such pair is missed;
+3. keeps the library sequences whose matched blocks pass the block-level filter
+   (:func:`wtsj_core.blockwise.matched_blocks_may_connect`, Lemma 4.1);
+4. joins the recording block-wise (:func:`wtsj_core.join_sequences`) with those sequences only.
+
+The answer equals joining the recording with every library sequence: a sequence skipped in step 2
+or 3 has a block matrix on which the join's own block filter finds no region.
+
+Typical use::
+
+    index = BlockIndex.load("out")                  # parameters of the latest finished run
+    rows = index.query(load_features("new.amc"))    # DataFrame, columns jobs.query.ROW_COLUMNS
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from time import perf_counter
+
+import numba
+import numpy as np
+import pandas as pd
+
+from jobs.grid_join import cell_keys, cell_side
+from jobs.query import ROW_COLUMNS, QueryError, RunParams, finish_rows
+from wtsj_core import Summary, join_sequences, summarize
+from wtsj_core.blockwise import block_threshold, matched_blocks_may_connect
+from wtsj_core.matching import _matching_matrix_checked
+from wtsj_core.validation import check_sequence
+
+_PROJECTION_SAMPLE = 20000
+# The float32 prefilter keeps every pair within the threshold: its band is 64x the error bound of
+# |p|^2 + |q|^2 - 2 p.q in float32 (the exact test of wtsj_core.matching decides what is kept).
+_PREFILTER_BAND = 64.0 * 2.0**-24
+_FLOAT32_SAFE_MAGNITUDE = 1e15
+_CHUNK = 8192  # library rows per prefilter product (keeps it in cache)
+
+
+@dataclass
+class QueryStats:
+    """What one online query did.
+
+    Attributes
+    ----------
+    query_blocks : int
+        Blocks of the recording.
+    block_tests : int
+        Reference pairs in neighbouring cells (query block x library block), each tested by the
+        float32 prefilter; only its survivors get the exact test.
+    block_pairs_matched : int
+        Block pairs within ``eps + 2 delta``.
+    sequences_matched, sequences_joined, sequences_connectable : int
+        Library sequences with a matched block pair / passing the block filter / connected.
+    connections : int
+        Maximal l-connections found.
+    seconds : dict
+        ``summarize``, ``lookup``, ``filter``, ``join`` wall times.
+    """
+
+    query_blocks: int = 0
+    block_tests: int = 0
+    block_pairs_matched: int = 0
+    sequences_matched: int = 0
+    sequences_joined: int = 0
+    sequences_connectable: int = 0
+    connections: int = 0
+    seconds: dict = field(default_factory=lambda: dict.fromkeys(("summarize", "lookup", "filter", "join"), 0.0))
+
+
+class BlockIndex:
+    """An in-memory grid index of a library's block references, answering online queries.
+
+    Parameters
+    ----------
+    features : dict
+        ``seq_id -> (n_frames, d)`` feature matrices of the library.
+    summaries : dict
+        ``seq_id -> Summary`` of each sequence with radius ``delta``.
+    projection : numpy.ndarray
+        ``(k, d)`` orthonormal rows: the grid's projection.
+    params : RunParams
+        Join parameters (``eps``, ``l``, ``delta``, ``method``).
+    """
+
+    def __init__(self, features: dict, summaries: dict, projection: np.ndarray, params: RunParams):
+        self.params = params
+        self.seq_ids = sorted(features)
+        if set(summaries) != set(self.seq_ids):
+            raise ValueError("features and summaries must cover the same sequences")
+        self._features = {s: np.ascontiguousarray(features[s]) for s in self.seq_ids}
+        self._summaries = {s: summaries[s] for s in self.seq_ids}
+        projection = np.ascontiguousarray(projection, dtype=np.float64)
+        dims = {f.shape[1] for f in self._features.values()}
+        if len(dims) > 1:
+            raise ValueError(f"library sequences have different feature counts: {sorted(dims)}")
+        self.dim = dims.pop() if dims else projection.shape[1]
+        if projection.ndim != 2 or projection.shape[1] != self.dim:
+            raise ValueError(f"projection must be (k, {self.dim}), got {projection.shape}")
+        for s in self.seq_ids:
+            if summaries[s].delta != params.delta:
+                raise ValueError(f"summary of {s} has delta {summaries[s].delta}, the index uses {params.delta}")
+        self.projection = projection
+        self.threshold = block_threshold(params.eps, params.delta, params.delta)
+        self.side = cell_side(params.eps, params.delta)
+        self._build_grid()
+
+    # -- construction ------------------------------------------------------------------------
+    @classmethod
+    def load(cls, out, eps=None, l=None, delta=None) -> "BlockIndex":
+        """Load the index of a results folder: sequences, blocks and the run's grid projection.
+
+        Parameters
+        ----------
+        out : str or Path
+            Results folder written by the all-pairs job.
+        eps, l, delta : optional
+            Parameter set (default: the latest finished run's, see :func:`jobs.query.resolve_run`).
+
+        Returns
+        -------
+        BlockIndex
+            Over the sequences joined under these parameters.
+        """
+        from jobs.query import library_ids, load_features, read_table, resolve_run
+
+        params = resolve_run(out, eps, l, delta)
+        if params.projection is None:
+            raise QueryError(f"run {params.run_id} in {out} stored no grid projection")
+        ids = library_ids(out, params)
+        features = load_features(out, ids)
+        missing = sorted(set(ids) - set(features))
+        if missing:
+            raise QueryError(f"{out}: sequences table lacks joined sequences {missing[:3]}")
+        return cls(features, _read_summaries(out, features, params.delta), params.projection, params)
+
+    @classmethod
+    def from_features(cls, features: dict, eps: float, l: int, delta: float, *, method: str = "flood",
+                      dims: int = 2, seed: int = 0) -> "BlockIndex":
+        """Build an index straight from feature matrices (no results folder).
+
+        Parameters
+        ----------
+        features : dict
+            ``seq_id -> (n_frames, d)`` library sequences.
+        eps, l, delta, method
+            Join parameters.
+        dims : int
+            Grid dimensions k; the projection is the references' k leading principal axes.
+        seed : int
+            Seed of the reference sample the axes are fitted on.
+
+        Returns
+        -------
+        BlockIndex
+        """
+        summaries = {s: summarize(f, delta) for s, f in features.items()}
+        refs = np.concatenate([summaries[s].refs for s in sorted(summaries)])
+        axes = principal_axes(refs, dims, seed)
+        params = RunParams("in-memory", ("in-memory",), float(eps), int(l), float(delta), method, axes)
+        return cls(features, summaries, axes, params)
+
+    def _build_grid(self) -> None:
+        refs = [self._summaries[s].refs for s in self.seq_ids]
+        empty = np.zeros(0, np.int64)
+        unsorted = np.concatenate(refs) if refs else np.zeros((0, self.dim))
+        seq_of = np.concatenate([np.full(len(r), k, dtype=np.int64) for k, r in enumerate(refs)] or [empty])
+        blk = np.concatenate([np.arange(len(r), dtype=np.int64) for r in refs] or [empty])
+        lengths = np.concatenate([self._summaries[s].lengths for s in self.seq_ids] or [empty])
+        cells = cell_keys(unsorted, self.projection, self.side)
+        sort = np.lexsort(cells.T[::-1]) if len(cells) else empty
+        cells = cells[sort]
+        self._refs = np.ascontiguousarray(unsorted[sort])
+        self._seq_of, self._blk, self._len = seq_of[sort], blk[sort], lengths[sort]
+        self._refs32 = np.ascontiguousarray(self._refs, dtype=np.float32)
+        self._norms = np.einsum("ij,ij->i", self._refs, self._refs)
+        self._prefilter = bool(len(self._refs) == 0 or np.abs(self._refs).max() <= _FLOAT32_SAFE_MAGNITUDE)
+        # Cells sorted lexicographically: the blocks sharing the first k-1 cell coordinates (a "row"
+        # of cells) are contiguous; a query block meets the rows within 1 of its own, and inside a
+        # row the cells within 1 of its last coordinate.
+        self._last = np.ascontiguousarray(cells[:, -1]) if len(cells) else np.zeros(0, np.int64)
+        prefix = cells[:, :-1]
+        new_row = np.r_[True, (prefix[1:] != prefix[:-1]).any(axis=1)] if len(cells) else np.zeros(0, bool)
+        starts = np.flatnonzero(new_row)
+        self._row_prefix = prefix[starts]
+        self._row_range = np.c_[starts, np.r_[starts[1:], len(cells)]].astype(np.int64)
+        self._n_cells = int(np.unique(cells, axis=0).shape[0]) if len(cells) else 0
+
+    @property
+    def n_blocks(self) -> int:
+        """Library blocks in the index."""
+        return int(self._refs.shape[0])
+
+    @property
+    def n_cells(self) -> int:
+        """Occupied grid cells."""
+        return self._n_cells
+
+    # -- querying ----------------------------------------------------------------------------
+    def lookup(self, summary: Summary, stats: QueryStats | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Find every (query block, library block) pair whose references are within ``eps + 2 delta``.
+
+        Only blocks in neighbouring grid cells (Chebyshev distance <= 1 between cell keys) are
+        compared: a float32 prefilter with a wide rounding band, then the exact test.
+
+        Parameters
+        ----------
+        summary : Summary
+            Blocks of the query (radius ``delta``).
+        stats : QueryStats, optional
+            Receives the number of reference pairs in neighbouring cells and of matches.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(query_block, library_row)`` int64 arrays; ``library_row`` indexes the grid order.
+        """
+        keys = cell_keys(summary.refs, self.projection, self.side)
+        q_last = np.ascontiguousarray(keys[:, -1])
+        q32 = np.ascontiguousarray(summary.refs, dtype=np.float32)
+        q_norms = np.einsum("ij,ij->i", summary.refs, summary.refs)
+        exact_only = not (self._prefilter and np.abs(summary.refs).max() <= _FLOAT32_SAFE_MAGNITUDE)
+        limit2 = self.threshold * self.threshold
+        band = _PREFILTER_BAND * (self.dim + 4)
+        found_q, found_lib = [], []
+        for prefix, (row_start, row_end) in zip(self._row_prefix, self._row_range):
+            near = np.flatnonzero((np.abs(keys[:, :-1] - prefix) <= 1).all(axis=1))
+            if len(near) == 0:
+                continue
+            for a in range(row_start, row_end, _CHUNK):
+                b = min(a + _CHUNK, row_end)
+                if exact_only:
+                    G = np.zeros((b - a, len(near)), dtype=np.float32)
+                    limit = np.inf
+                else:
+                    G = self._refs32[a:b] @ q32[near].T
+                    limit = limit2
+                li, qj, tested = _close_pairs(G, self._norms[a:b], q_norms[near], self._last[a:b], q_last[near],
+                                              limit, band)
+                if stats is not None:
+                    stats.block_tests += int(tested)
+                if len(li) == 0:
+                    continue
+                q_cand, q_pos = np.unique(near[qj], return_inverse=True)
+                lib_cand, lib_pos = np.unique(li + a, return_inverse=True)
+                M = _matching_matrix_checked(summary.refs[q_cand], self._refs[lib_cand], self.threshold)
+                keep = M[q_pos, lib_pos].astype(bool)  # the exact test decides every candidate pair
+                found_q.append(q_cand[q_pos[keep]])
+                found_lib.append(lib_cand[lib_pos[keep]])
+        q = np.concatenate(found_q) if found_q else np.zeros(0, np.int64)
+        lib = np.concatenate(found_lib) if found_lib else np.zeros(0, np.int64)
+        if stats is not None:
+            stats.block_pairs_matched += len(q)
+        return q, lib
+
+    def candidates(self, summary: Summary, stats: QueryStats | None = None) -> list[str]:
+        """Library sequences whose matched blocks pass the block-level filter (may connect).
+
+        Parameters
+        ----------
+        summary : Summary
+            Blocks of the query.
+        stats : QueryStats, optional
+            Receives lookup and filter counts and times.
+
+        Returns
+        -------
+        list of str
+            Sorted sequence ids; every other library sequence provably has no l-connection.
+        """
+        stats = stats if stats is not None else QueryStats()
+        t0 = perf_counter()
+        q, lib = self.lookup(summary, stats)
+        t1 = perf_counter()
+        seq = self._seq_of[lib]
+        order = np.argsort(seq, kind="stable")
+        q, lib, seq = q[order], lib[order], seq[order]
+        starts = np.flatnonzero(np.r_[True, seq[1:] != seq[:-1]]) if len(seq) else np.zeros(0, np.int64)
+        bounds = np.r_[starts, len(seq)]
+        survivors = []
+        lengths = summary.lengths
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            sel_q, sel_lib = q[a:b], lib[a:b]
+            if matched_blocks_may_connect(sel_q, self._blk[sel_lib], lengths[sel_q], self._len[sel_lib], self.params.l):
+                survivors.append(self.seq_ids[int(seq[a])])
+        stats.sequences_matched += len(starts)
+        stats.sequences_joined += len(survivors)
+        stats.seconds["lookup"] += t1 - t0
+        stats.seconds["filter"] += perf_counter() - t1
+        return survivors
+
+    def query_with_stats(self, features) -> tuple[pd.DataFrame, QueryStats]:
+        """Join a recording with the library; also report the work done.
+
+        Parameters
+        ----------
+        features : array_like
+            ``(n_frames, d)`` feature matrix of the recording (``d`` as in the library).
+
+        Returns
+        -------
+        tuple
+            ``(rows, stats)``: rows with columns :data:`jobs.query.ROW_COLUMNS` (the recording is
+            the query: ``time_scale = query length / sequence length``), and a :class:`QueryStats`.
+        """
+        P = check_sequence(features, "query")
+        if P.shape[1] != self.dim:
+            raise ValueError(f"query has {P.shape[1]} features per frame, the library has {self.dim}")
+        stats = QueryStats()
+        t0 = perf_counter()
+        sP = summarize(P, self.params.delta)
+        stats.query_blocks = sP.n_blocks
+        stats.seconds["summarize"] += perf_counter() - t0
+        found = []
+        survivors = self.candidates(sP, stats)
+        t1 = perf_counter()
+        for seq_id in survivors:
+            rows, _ = join_sequences(P, self._features[seq_id], self.params.eps, self.params.l,
+                                     summaries=(sP, self._summaries[seq_id]), method=self.params.method)
+            if len(rows):
+                found.append(pd.DataFrame({"seq": seq_id, "query_start": rows[:, 0], "query_end": rows[:, 1],
+                                           "seq_start": rows[:, 2], "seq_end": rows[:, 3]}))
+        stats.seconds["join"] += perf_counter() - t1
+        stats.sequences_connectable = len(found)
+        empty = pd.DataFrame({c: pd.Series(dtype=np.int64) for c in ROW_COLUMNS[1:5]}).assign(seq=pd.Series(dtype=object))
+        result = finish_rows(pd.concat(found, ignore_index=True) if found else empty)
+        stats.connections = len(result)
+        return result, stats
+
+    def query(self, features) -> pd.DataFrame:
+        """Join a recording with the library: every maximal l-connection with any library sequence.
+
+        Parameters
+        ----------
+        features : array_like
+            ``(n_frames, d)`` feature matrix of the recording.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns :data:`jobs.query.ROW_COLUMNS`, sorted by sequence, then query position.
+        """
+        return self.query_with_stats(features)[0]
+
+
+def _read_summaries(out, features: dict, delta: float) -> dict:
+    from jobs.query import read_table
+
+    blocks = read_table(out, "blocks", columns=["seq_id", "block_idx", "start", "end", "ref_index"],
+                        filters=[("delta", "=", delta), ("seq_id", "in", sorted(features))])
+    blocks = blocks.drop_duplicates(["seq_id", "block_idx"]).sort_values(["seq_id", "block_idx"], kind="stable")
+    summaries = {}
+    for seq_id, group in blocks.groupby("seq_id", sort=False):
+        if not np.array_equal(group.block_idx.to_numpy(), np.arange(len(group))):
+            raise QueryError(f"{out}: blocks of {seq_id} (delta {delta:g}) are not numbered 0..{len(group) - 1}")
+        columns = {name: group[name].to_numpy() for name in ("start", "end", "ref_index")}
+        try:
+            summaries[seq_id] = Summary.from_columns(columns, features[seq_id], delta)
+        except ValueError as exc:
+            raise QueryError(f"{out}: blocks of {seq_id} do not fit its features: {exc}") from None
+    missing = sorted(set(features) - set(summaries))
+    if missing:
+        raise QueryError(f"{out}: blocks table lacks sequences {missing[:3]} for delta {delta:g}")
+    return summaries
+
+
+def principal_axes(refs: np.ndarray, dims: int, seed: int = 0) -> np.ndarray:
+    """Return ``dims`` orthonormal rows: the leading principal axes of (a sample of) ``refs``.
+
+    Parameters
+    ----------
+    refs : numpy.ndarray
+        ``(n, d)`` block references.
+    dims : int
+        Number of axes k (at most d).
+    seed : int
+        Sampling seed (at most 20,000 references are used).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k, d)`` float64; random orthonormal axes if fewer than two references are given.
+    """
+    refs = np.asarray(refs, dtype=np.float64)
+    d = refs.shape[1]
+    rng = np.random.default_rng(seed)
+    basis = np.linalg.qr(rng.normal(size=(d, d)))[0].T
+    if len(refs) > 1:
+        sample = refs[rng.choice(len(refs), min(len(refs), _PROJECTION_SAMPLE), replace=False)]
+        centred = sample - sample.mean(axis=0)
+        _, vectors = np.linalg.eigh(centred.T @ centred)  # (d, d): cheap for any sample size
+        basis = vectors[:, ::-1].T
+    return np.ascontiguousarray(basis[: min(dims, d)])
+
+
+def read_query_features(path, asf=None, npy: bool = False) -> np.ndarray:
+    """Read the features of a recording to query with: a motion file or a ``.npy`` matrix.
+
+    Parameters
+    ----------
+    path : str or Path
+        AMC (or BVH) file, or ``.npy`` features if ``npy``.
+    asf : str or Path, optional
+        Skeleton of an AMC file (default: ``NN.asf`` beside it).
+    npy : bool
+        Read ``path`` as an ``(n_frames, 30)`` feature matrix.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_frames, d)`` float32.
+
+    Raises
+    ------
+    ValueError
+        Malformed file (:class:`wtsj_core.mocap.MocapParseError` for motion files).
+    OSError
+        Missing file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such file: {path}")
+    if npy:
+        from jobs.ingest import read_feature_file
+
+        return read_feature_file(path)
+    from wtsj_core.mocap import load_features
+
+    return load_features(path, asf)
+
+
+@numba.njit(cache=True)
+def _close_pairs(G, lib_norms, q_norms, lib_last, q_last, limit2, rel_band):
+    # G[i, j] = lib_i . q_j in float32. Keep (i, j) whose last cell coordinates differ by <= 1 and
+    # with |lib_i|^2 + |q_j|^2 - 2 G[i, j] within the limit plus a band far wider than the float32
+    # rounding error: a superset of the true matches. Also returns the neighbour-cell pair count.
+    # Two passes (count, then fill): a growable output in the hot loop defeats LLVM's optimizer.
+    rows, cols = G.shape
+    k = 0
+    tested = 0
+    for i in range(rows):
+        ln = lib_norms[i]
+        cell = lib_last[i]
+        for j in range(cols):
+            if abs(q_last[j] - cell) <= 1:
+                tested += 1
+                scale = ln + q_norms[j]
+                if scale - 2.0 * G[i, j] <= limit2 + rel_band * scale:
+                    k += 1
+    out_i = np.empty(k, dtype=np.int64)
+    out_j = np.empty(k, dtype=np.int64)
+    if k == 0:
+        return out_i, out_j, tested
+    k = 0
+    for i in range(rows):
+        ln = lib_norms[i]
+        cell = lib_last[i]
+        for j in range(cols):
+            if abs(q_last[j] - cell) <= 1:
+                scale = ln + q_norms[j]
+                if scale - 2.0 * G[i, j] <= limit2 + rel_band * scale:
+                    out_i[k] = i
+                    out_j[k] = j
+                    k += 1
+    return out_i, out_j, tested
