@@ -42,6 +42,14 @@ def build_parser() -> argparse.ArgumentParser:
         "demo", help="run the all-pairs job on the bundled sample library and print what it found"
     )
     add_arguments(demo)
+    from jobs.query import add_query_arguments
+
+    add_query_arguments(commands.add_parser(
+        "query", help="connectable sequences of a library sequence or a new recording (Table II)"
+    ))
+    from jobs.plots import add_plot_arguments
+
+    add_plot_arguments(commands.add_parser("plot", help="draw a pair's matching matrix or the library's connections"))
     return parser
 
 
@@ -79,6 +87,8 @@ def _run_join(args, config) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Run the ``wtsj`` command; returns the process exit status."""
     args = build_parser().parse_args(argv)
+    if args.command in ("query", "plot"):
+        return args.handler(args)
     if args.command in ("all-pairs", "demo"):
         from jobs.all_pairs import run_from_args
 

@@ -1,0 +1,359 @@
+"""Pictures of the results: a pair's epsilon-matching matrix, and the library's connections.
+
+``wtsj plot pair A B --out DIR -o pair.png`` draws the matching matrix of two library sequences
+(rows = A, drawn bottom-up like the paper's Fig. 5), the filter's candidate regions (Fig. 8) and the
+maximal connections of the results folder as segments from their first to their last node.
+``wtsj plot library --out DIR -o library.png`` draws a heat map of the maximal connections per
+sequence pair and the distribution of their time scales. Figures are drawn with matplotlib's Agg
+canvas (no display, no global pyplot state).
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+_MAX_LABELS = 40      # sequence names on the heat map's axes up to this many sequences
+_MAX_ANNOTATED = 12   # counts written in the heat map's cells up to this many sequences
+_MAX_HEAT_CELLS = 200  # larger libraries are drawn with counts summed over bins of sequences
+
+
+def _new_figure(width: float, height: float):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def pair_figure(A, B, eps: float, l: int, connections, names=("A", "B")):
+    """Draw the epsilon-matching matrix of ``A`` x ``B`` with candidate regions and connections.
+
+    Parameters
+    ----------
+    A, B : array_like
+        ``(m, d)`` and ``(n, d)`` feature matrices; A gives the rows (vertical axis).
+    eps : float
+        Matching threshold.
+    l : int
+        Minimum score (for the filter's candidate regions).
+    connections : array_like
+        ``(k, 4)`` rows ``(a_start, a_end, b_start, b_end)`` to draw, 0-based inclusive.
+    names : tuple of str
+        Names of A and B for the axes.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Artists with gid ``matrix`` (the image), ``regions`` (rectangles) and ``connections``
+        (segments from each connection's first node to its last).
+    """
+    from matplotlib.collections import LineCollection, PatchCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch, Rectangle
+
+    from wtsj_core import candidate_regions, matching_matrix
+
+    M = matching_matrix(A, B, eps)
+    regions = candidate_regions(M, l)
+    conns = np.asarray(connections, dtype=np.int64).reshape(-1, 4)
+    m, n = M.shape
+    scale = 7.5 / max(m, n)
+    fig = _new_figure(max(5.5, n * scale + 1.8), max(4.5, m * scale + 1.6))
+    ax = fig.add_subplot()
+    ax.imshow(M, origin="lower", cmap="Greys", vmin=0, vmax=1, interpolation="antialiased",
+              extent=(-0.5, n - 0.5, -0.5, m - 0.5), gid="matrix")
+    boxes = [Rectangle((c0 - 0.5, r0 - 0.5), c1 - c0 + 1, r1 - r0 + 1) for r0, r1, c0, c1 in regions]
+    ax.add_collection(PatchCollection(boxes, facecolor=(0.12, 0.47, 0.71, 0.12), edgecolor="tab:blue",
+                                      linewidth=1.2, gid="regions"))
+    segments = [[(q0, p0), (q1, p1)] for p0, p1, q0, q1 in conns]
+    ax.add_collection(LineCollection(segments, colors="tab:red", linewidths=1.6, alpha=0.8, gid="connections"))
+    if len(conns):
+        ax.plot(conns[:, 2], conns[:, 0], "o", color="tab:red", markersize=2.5)
+    ax.set_xlim(-0.5, n - 0.5)
+    ax.set_ylim(-0.5, m - 0.5)
+    ax.set_xlabel(f"{names[1]}: frame (columns, Q)")
+    ax.set_ylabel(f"{names[0]}: frame (rows, P)")
+    ax.set_title(f"{names[0]} x {names[1]}: {eps:g}-matching matrix, l = {l}\n"
+                 f"{int(M.sum())} nodes, {len(regions)} candidate region(s), {len(conns)} maximal connection(s)",
+                 fontsize=10)
+    handles = [
+        Patch(facecolor="black", label="node (frames within eps)"),
+        Patch(facecolor=(0.12, 0.47, 0.71, 0.12), edgecolor="tab:blue", label="candidate region (filter)"),
+        Line2D([], [], color="tab:red", marker="o", markersize=3, label="maximal l-connection"),
+    ]
+    fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
+    return fig
+
+
+def connection_counts(conns: pd.DataFrame, seq_ids) -> np.ndarray:
+    """Return the symmetric ``(n, n)`` matrix of maximal connections per sequence pair.
+
+    Parameters
+    ----------
+    conns : pandas.DataFrame
+        ``connections`` rows (``seq_a``, ``seq_b``).
+    seq_ids : list of str
+        Sequences, in matrix order.
+
+    Returns
+    -------
+    numpy.ndarray
+        int64 counts; the diagonal is 0 (self-pairs are not joined).
+    """
+    position = {s: k for k, s in enumerate(seq_ids)}
+    counts = np.zeros((len(seq_ids), len(seq_ids)), dtype=np.int64)
+    if len(conns):
+        pairs = conns.groupby(["seq_a", "seq_b"]).size()
+        for (a, b), count in pairs.items():
+            counts[position[a], position[b]] = counts[position[b], position[a]] = count
+    return counts
+
+
+def library_figure(conns: pd.DataFrame, seq_ids, title: str = ""):
+    """Draw connections per sequence pair (heat map) and the distribution of time scales.
+
+    Parameters
+    ----------
+    conns : pandas.DataFrame
+        ``connections`` rows of one parameter set (``seq_a``, ``seq_b``, ``time_scale``).
+    seq_ids : list of str
+        The library's sequences (heat map order).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The heat map image has gid ``counts``, the histogram's bars gid ``time_scales``.
+    """
+    from matplotlib.colors import LogNorm
+
+    seq_ids = list(seq_ids)
+    counts = connection_counts(conns, seq_ids)
+    n = len(seq_ids)
+    binned, size = bin_counts(counts, _MAX_HEAT_CELLS)
+    fig = _new_figure(12.5, 5.6)
+    heat, hist = fig.subplots(1, 2, width_ratios=(1.15, 1))
+    shown = np.ma.masked_equal(binned, 0)
+    cmap = _colormap("viridis", bad="white")
+    top = max(int(binned.max()), 2)
+    extent = (-0.5, len(binned) * size - 0.5, len(binned) * size - 0.5, -0.5)
+    image = heat.imshow(shown, cmap=cmap, norm=LogNorm(vmin=1, vmax=top), interpolation="nearest",
+                        extent=extent, gid="counts")
+    label = "maximal connections (log scale)" if size == 1 else f"maximal connections per {size} x {size} bin (log)"
+    fig.colorbar(image, ax=heat, label=label, shrink=0.85)
+    if n <= _MAX_LABELS:
+        heat.set_xticks(range(n), seq_ids, rotation=90, fontsize=7 if n > 12 else 9)
+        heat.set_yticks(range(n), seq_ids, fontsize=7 if n > 12 else 9)
+    else:
+        heat.set_xlabel("sequence (index)")
+        heat.set_ylabel("sequence (index)")
+    if n <= _MAX_ANNOTATED:
+        for i, j in zip(*np.nonzero(counts)):
+            red, green, blue, _ = cmap(image.norm(counts[i, j]))
+            ink = "black" if 0.299 * red + 0.587 * green + 0.114 * blue > 0.5 else "white"
+            heat.text(j, i, str(counts[i, j]), ha="center", va="center", fontsize=9, color=ink)
+    pairs = int((counts > 0).sum() // 2)
+    heat.set_title(f"maximal connections per pair: {pairs} connectable pair(s) of {n * (n - 1) // 2}", fontsize=10)
+
+    scales = conns.time_scale.to_numpy(dtype=np.float64) if len(conns) else np.zeros(0)
+    if len(scales):
+        lo, hi = min(scales.min(), 1 / 1.05), max(scales.max(), 1.05)
+        bins = np.geomspace(lo, hi, 41)
+        _, _, bars = hist.hist(scales, bins=bins, color="tab:blue", edgecolor="white", linewidth=0.4)
+        for bar in bars:
+            bar.set_gid("time_scales")
+        hist.set_xscale("log")
+        ticks = ratio_ticks(lo, hi)
+        hist.set_xticks(ticks, [f"{t:.3g}" for t in ticks])
+        hist.minorticks_off()
+        hist.axvline(1.0, color="0.3", linestyle="--", linewidth=1)
+        median = float(np.median(scales))
+        hist.set_title(f"time scales of {len(scales)} maximal connections (median {median:.3f})", fontsize=10)
+    else:
+        hist.text(0.5, 0.5, "no connections", ha="center", va="center", transform=hist.transAxes)
+        hist.set_title("time scales", fontsize=10)
+    hist.set_xlabel("time scale = length in seq_b / length in seq_a  (seq_a < seq_b; log axis)")
+    hist.set_ylabel("maximal connections")
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return fig
+
+
+_RATIO_TICKS = (0.2, 0.25, 1 / 3, 0.4, 0.5, 0.6, 2 / 3, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1,
+                1.2, 1.25, 1.3, 1.4, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0, 5.0)
+
+
+def ratio_ticks(lo: float, hi: float, count: int = 9) -> list[float]:
+    """Pick readable tick values for a log axis of ratios from ``lo`` to ``hi`` (1 always included).
+
+    Parameters
+    ----------
+    lo, hi : float
+        Axis range, ``0 < lo < 1 < hi``.
+    count : int
+        Roughly how many ticks to allow.
+
+    Returns
+    -------
+    list of float
+        Ticks at least ``log(hi / lo) / count`` apart on the log axis, growing outwards from 1.
+    """
+    gap = np.log(hi / lo) / count
+    ticks = [1.0]
+    for t in sorted((t for t in _RATIO_TICKS if lo <= t <= hi and t != 1.0), key=lambda t: abs(np.log(t))):
+        if all(abs(np.log(t / u)) >= gap for u in ticks):
+            ticks.append(t)
+    return sorted(ticks)
+
+
+def bin_counts(counts: np.ndarray, max_cells: int) -> tuple[np.ndarray, int]:
+    """Sum a square count matrix over ``size x size`` bins so that it has at most ``max_cells`` rows.
+
+    Parameters
+    ----------
+    counts : numpy.ndarray
+        ``(n, n)`` counts.
+    max_cells : int
+        Largest number of rows (and columns) to keep.
+
+    Returns
+    -------
+    tuple
+        ``(binned, size)``; ``size == 1`` returns ``counts`` itself.
+    """
+    n = len(counts)
+    size = max(1, -(-n // max_cells))
+    if size == 1:
+        return counts, 1
+    bins = -(-n // size)
+    padded = np.zeros((bins * size, bins * size), dtype=counts.dtype)
+    padded[:n, :n] = counts
+    return padded.reshape(bins, size, bins, size).sum(axis=(1, 3)), size
+
+
+def _colormap(name: str, bad: str):
+    import matplotlib
+
+    return matplotlib.colormaps[name].with_extremes(bad=bad)
+
+
+def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None) -> Path:
+    """Draw :func:`pair_figure` for two library sequences of a results folder into a PNG.
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+    a, b : str
+        Two different library sequences; ``a`` gives the rows.
+    path : str or Path
+        PNG to write.
+    eps, l, delta : optional
+        Parameter set (default: the latest finished run's).
+
+    Returns
+    -------
+    pathlib.Path
+        The PNG written.
+    """
+    from jobs.query import QueryError, check_sequence_id, library_ids, load_features, pair_connections, resolve_run
+
+    if a == b:
+        raise QueryError(f"plot pair needs two different sequences, got {a!r} twice")
+    params = resolve_run(out, eps, l, delta)
+    library = library_ids(out, params)
+    for seq_id in (a, b):
+        check_sequence_id(out, seq_id, params, library)
+    features = load_features(out, [a, b])
+    fig = pair_figure(features[a], features[b], params.eps, params.l, pair_connections(out, a, b, params), (a, b))
+    return _save(fig, path)
+
+
+def plot_library(out, path, eps=None, l=None, delta=None) -> Path:
+    """Draw :func:`library_figure` for a results folder into a PNG.
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+    path : str or Path
+        PNG to write.
+    eps, l, delta : optional
+        Parameter set (default: the latest finished run's).
+
+    Returns
+    -------
+    pathlib.Path
+        The PNG written.
+    """
+    from jobs.query import library_connections, library_ids, resolve_run
+
+    params = resolve_run(out, eps, l, delta)
+    seq_ids = library_ids(out, params)
+    fig = library_figure(library_connections(out, params), seq_ids,
+                         f"{Path(out).name}: {len(seq_ids)} sequences; {params.label()}")
+    return _save(fig, path)
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    fig.savefig(path, format="png")
+    return path
+
+
+def add_plot_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``wtsj plot pair`` and ``wtsj plot library`` subcommands; handler :func:`run_plot`.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The ``plot`` subcommand's parser.
+
+    Returns
+    -------
+    None
+    """
+    kinds = parser.add_subparsers(dest="kind", required=True, metavar="KIND")
+    pair = kinds.add_parser("pair", help="matching matrix, candidate regions and connections of two sequences")
+    pair.add_argument("a", metavar="A", help="sequence of the rows")
+    pair.add_argument("b", metavar="B", help="sequence of the columns")
+    library = kinds.add_parser("library", help="connections per pair (heat map) and time scales")
+    for sub, default in ((pair, "pair.png"), (library, "library.png")):
+        sub.add_argument("--out", type=Path, metavar="DIR", help="results folder (default: config paths.out)")
+        sub.add_argument("-o", "--output", type=Path, default=Path(default), metavar="FILE.png", help=f"PNG to write (default {default})")
+        sub.add_argument("--eps", type=float, metavar="E", help="parameter set (default: the latest finished run's)")
+        sub.add_argument("-l", "--min-length", dest="l", type=int, help="parameter set")
+        sub.add_argument("--delta", type=float, metavar="D", help="parameter set")
+    parser.set_defaults(handler=run_plot)
+
+
+def run_plot(args) -> int:
+    """Run ``wtsj plot``; print the PNG written and return the exit status.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed :func:`add_plot_arguments` options.
+
+    Returns
+    -------
+    int
+        0 on success, 1 if the plot could not be made.
+    """
+    from jobs.query import default_out, failures, report_failure
+
+    try:
+        out = default_out(args)
+        if args.kind == "pair":
+            written = plot_pair(out, args.a, args.b, args.output, args.eps, args.l, args.delta)
+        else:
+            written = plot_library(out, args.output, args.eps, args.l, args.delta)
+    except failures() as exc:
+        return report_failure(exc)
+    print(f"wrote {written}")
+    return 0
