@@ -1,0 +1,320 @@
+"""``wtsj query``: Table II queries of library sequences and online queries of new recordings.
+
+Everything runs on the real job output (the bundled sample, joined once per test session by
+:func:`sample_results`) and real CMU files; expected answers come from the core joined with every
+library sequence.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jobs.all_pairs import run_all_pairs
+from jobs.cli import main
+from jobs.online import BlockIndex, principal_axes
+from jobs.query import ROW_COLUMNS, connectable_sequences, load_features, read_table
+from wtsj_core import l_eps_join, summarize
+from wtsj_core.blockwise import block_threshold
+from wtsj_core.matching import _matching_matrix_checked
+from wtsj_core.mocap import load_features as amc_features
+
+from .mocap_helpers import SAMPLE, SAMPLE_FRAMES, cmu_dir  # noqa: F401  (fixture)
+from .spark_helpers import job_config, library_features
+
+_RESULTS: dict = {}
+SAMPLE_IDS = sorted(SAMPLE_FRAMES)
+
+
+def sample_results(spark, tmp_path_factory) -> Path:
+    """The all-pairs job's results folder for the bundled sample (run once per test session)."""
+    if "out" not in _RESULTS:
+        out = tmp_path_factory.mktemp("sample_results") / "out"
+        summary = run_all_pairs(spark, job_config(SAMPLE, out))
+        assert summary.status == "done" and summary.connections == 41
+        _RESULTS["out"] = out
+    return _RESULTS["out"]
+
+
+@pytest.fixture(scope="module")
+def results(spark, tmp_path_factory) -> Path:
+    return sample_results(spark, tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def sample_features(results) -> dict:
+    return load_features(results)
+
+
+@pytest.fixture(scope="module")
+def index(results) -> BlockIndex:
+    return BlockIndex.load(results)
+
+
+def run_cli(capsys, *argv) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def expected_rows(query, library: dict, eps=0.25, l=60, exclude=()) -> list[tuple]:
+    """Join ``query`` with every library sequence (pair-wise core): the rows an answer must have."""
+    rows = []
+    for seq_id in sorted(library):
+        if seq_id in exclude:
+            continue
+        for c in l_eps_join(query, library[seq_id], eps, l):
+            q_len, s_len = c.p_end - c.p_start + 1, c.q_end - c.q_start + 1
+            rows.append((seq_id, c.p_start, c.p_end, c.q_start, c.q_end, min(q_len, s_len), q_len / s_len))
+    return sorted(rows)
+
+
+def as_tuples(rows) -> list[tuple]:
+    return [tuple(r) for r in rows[ROW_COLUMNS].itertuples(index=False)]
+
+
+def warped_slice(features, start, stop, factor, seed) -> np.ndarray:
+    """A new 'recording': a slice of a sequence, resampled by ``factor`` and jittered."""
+    piece = np.asarray(features[start:stop], dtype=np.float64)
+    src = np.linspace(0, len(piece) - 1, int(round(len(piece) * factor)))
+    lo = np.floor(src).astype(int)
+    hi = np.minimum(lo + 1, len(piece) - 1)
+    w = (src - lo)[:, None]
+    jitter = np.random.default_rng(seed).normal(0, 0.003, (len(src), piece.shape[1]))
+    return np.clip((1 - w) * piece[lo] + w * piece[hi] + jitter, 0, 1).astype(np.float32)
+
+
+# -- queries of library sequences (Table II) -------------------------------------------------
+@pytest.mark.parametrize("seq_id", SAMPLE_IDS)
+def test_json_query_equals_the_core_joined_with_every_other_sequence(results, sample_features, capsys, seq_id):
+    code, out, err = run_cli(capsys, "query", seq_id, "--out", results, "--format", "json")
+    assert code == 0 and err == ""
+    got = json.loads(out)
+    assert all(list(r) == ROW_COLUMNS for r in got)
+    expected = expected_rows(sample_features[seq_id], sample_features, exclude={seq_id})
+    assert [tuple(r[c] for c in ROW_COLUMNS) for r in got] == expected
+    assert len(got) == {"02_01": 41, "02_02": 41, "02_03": 0}[seq_id]
+
+
+def test_time_scale_is_query_length_over_sequence_length_in_both_orientations(results):
+    table = read_table(results, "connections")
+    for query, other in (("02_01", "02_02"), ("02_02", "02_01")):
+        rows, _ = connectable_sequences(results, query)
+        assert set(rows.seq) == {other}
+        q_len = rows.query_end - rows.query_start + 1
+        s_len = rows.seq_end - rows.seq_start + 1
+        assert np.array_equal(rows.time_scale, q_len / s_len)
+    # 02_01 is seq_a of every stored row: its query's time scale is the inverse of the column.
+    rows, _ = connectable_sequences(results, "02_01")
+    stored = table.sort_values(["a_start", "a_end", "b_start", "b_end"]).time_scale.to_numpy()
+    assert np.allclose(rows.time_scale.to_numpy(), 1 / stored, rtol=1e-12)
+
+
+def test_csv_and_table_formats_hold_the_same_rows(results, capsys):
+    _, as_json, _ = run_cli(capsys, "query", "02_02", "--out", results, "--format", "json")
+    code, as_csv, _ = run_cli(capsys, "query", "02_02", "--out", results, "--format", "csv")
+    assert code == 0
+    records = list(csv.DictReader(io.StringIO(as_csv)))
+    assert list(records[0]) == ROW_COLUMNS
+    parsed = [{k: (v if k == "seq" else float(v) if k == "time_scale" else int(v)) for k, v in r.items()} for r in records]
+    assert parsed == json.loads(as_json)
+
+    code, text, _ = run_cli(capsys, "query", "02_02", "--out", results)
+    lines = text.splitlines()
+    assert code == 0
+    assert lines[0] == "query 02_02 (eps 0.25, l 60, delta 0.1): 1 connectable sequence(s), 41 maximal connection(s)"
+    assert lines[1].split() == ["subseq.", "in", "query", "subseq.", "in", "seq.", "sequence", "time", "scale", "score"]
+    first = json.loads(as_json)[0]
+    assert lines[2].split() == [
+        f"[{first['query_start']:03d}:{first['query_end']:03d}]", f"[{first['seq_start']:03d}:{first['seq_end']:03d}]",
+        "02_01", f"{first['time_scale']:.3f}", str(first["score"]),
+    ]
+    assert len(lines) == 2 + 41
+
+
+def test_a_sequence_without_connections_gives_an_empty_answer(results, capsys):
+    code, out, _ = run_cli(capsys, "query", "02_03", "--out", results, "--format", "csv")
+    assert code == 0 and out.strip() == ",".join(ROW_COLUMNS)
+    code, out, _ = run_cli(capsys, "query", "02_03", "--out", results)
+    assert code == 0 and "0 connectable sequence(s), 0 maximal connection(s)" in out
+
+
+# -- parameter sets ----------------------------------------------------------------------------
+def test_parameters_default_to_the_latest_done_run_and_missing_sets_are_listed(spark, results, sample_features, tmp_path, capsys):
+    out = tmp_path / "two_runs"
+    shutil.copytree(results, out)
+    assert run_all_pairs(spark, job_config(SAMPLE, out, l=40)).status == "done"
+
+    later = expected_rows(sample_features["02_01"], sample_features, l=40, exclude={"02_01"})
+    code, text, _ = run_cli(capsys, "query", "02_01", "--out", out, "--format", "json")
+    assert code == 0 and [tuple(r.values()) for r in json.loads(text)] == later
+    assert len(later) > 41
+
+    earlier = expected_rows(sample_features["02_01"], sample_features, l=60, exclude={"02_01"})
+    for flags in (["-l", "60"], ["--eps", "0.25", "-l", "60", "--delta", "0.1"]):
+        code, text, _ = run_cli(capsys, "query", "02_01", "--out", out, "--format", "json", *flags)
+        assert code == 0 and [tuple(r.values()) for r in json.loads(text)] == earlier
+
+    code, text, err = run_cli(capsys, "query", "02_01", "--out", out, "--eps", "0.3")
+    assert code == 1 and text == "" and len(err.splitlines()) == 1
+    assert err.startswith("wtsj: no finished run with eps 0.3 in ")
+    assert err.rstrip().endswith("parameter sets that exist: eps 0.25, l 40, delta 0.1; eps 0.25, l 60, delta 0.1")
+
+    online = BlockIndex.load(out)
+    assert (online.params.l, online.params.eps, online.params.delta) == (40, 0.25, 0.1)
+
+
+# -- errors ------------------------------------------------------------------------------------
+def _one_line_failure(capsys, *argv) -> str:
+    code, out, err = run_cli(capsys, *argv)
+    assert code == 1 and out == ""
+    assert len(err.splitlines()) == 1 and err.startswith("wtsj: ") and "Traceback" not in err
+    return err
+
+
+def test_unknown_sequence_and_missing_or_foreign_folders_fail_on_one_line(results, tmp_path, capsys):
+    err = _one_line_failure(capsys, "query", "02_99", "--out", results)
+    assert "unknown sequence '02_99'" in err and "did you mean" in err
+    err = _one_line_failure(capsys, "query", "02_01", "--out", tmp_path / "nowhere")
+    assert "results folder not found" in err
+    (tmp_path / "empty").mkdir()
+    err = _one_line_failure(capsys, "query", "02_01", "--out", tmp_path / "empty")
+    assert "no runs table" in err
+    err = _one_line_failure(capsys, "query", "--npy", tmp_path / "missing.npy", "--out", results)
+    assert "no such file" in err
+
+
+def test_malformed_recordings_fail_on_one_line(results, tmp_path, capsys):
+    subject = tmp_path / "subjects" / "02"
+    subject.mkdir(parents=True)
+    shutil.copy(SAMPLE / "subjects" / "02" / "02.asf", subject / "02.asf")
+    text = (SAMPLE / "subjects" / "02" / "02_03.amc").read_bytes()
+    (subject / "02_77.amc").write_bytes(text[: len(text) // 2])  # truncated mid-frame
+    err = _one_line_failure(capsys, "query", "--amc", subject / "02_77.amc", "--out", results)
+    assert "02_77.amc:" in err
+    np.save(tmp_path / "narrow.npy", np.zeros((100, 12), dtype=np.float32))
+    err = _one_line_failure(capsys, "query", "--npy", tmp_path / "narrow.npy", "--out", results)
+    assert "12 features per frame" in err
+    (tmp_path / "garbage.npy").write_bytes(b"not an array")
+    err = _one_line_failure(capsys, "query", "--npy", tmp_path / "garbage.npy", "--out", results)
+    assert "garbage.npy: not a readable .npy array" in err
+
+
+def test_wrong_combinations_of_query_sources_are_usage_errors(results, capsys):
+    amc = SAMPLE / "subjects" / "02" / "02_01.amc"
+    for argv in (["query", "--out", results], ["query", "02_01", "--amc", amc, "--out", results],
+                 ["query", "02_01", "--asf", amc.with_name("02.asf"), "--out", results]):
+        code, out, err = run_cli(capsys, *argv)
+        assert code == 2 and out == "" and len(err.splitlines()) == 1
+
+
+# -- online queries of new recordings --------------------------------------------------------
+def test_online_query_of_new_cmu_recordings_equals_joining_every_library_sequence(index, sample_features, cmu_dir):  # noqa: F811
+    connected = 0
+    for seq_id, path in sorted((p.stem, p) for p in cmu_dir.rglob("*.amc")):
+        if seq_id in sample_features:
+            continue
+        query = amc_features(path)
+        rows, stats = index.query_with_stats(query)
+        assert as_tuples(rows) == expected_rows(query, sample_features), seq_id
+        assert stats.sequences_connectable <= stats.sequences_joined <= stats.sequences_matched <= len(sample_features)
+        connected += stats.sequences_connectable > 0
+    assert connected >= 3  # several shared trials connect with the sample (the test is not vacuous)
+
+
+def test_online_query_of_a_library_sequence_is_its_table_query_plus_itself(index, results, sample_features):
+    for seq_id in SAMPLE_IDS:
+        rows = index.query(sample_features[seq_id])
+        itself = rows[rows.seq == seq_id]
+        n = SAMPLE_FRAMES[seq_id]
+        assert as_tuples(itself) == [(seq_id, 0, n - 1, 0, n - 1, n, 1.0)]  # the full diagonal dominates all
+        table, _ = connectable_sequences(results, seq_id)
+        assert as_tuples(rows[rows.seq != seq_id]) == as_tuples(table)
+
+
+def test_cli_online_query_with_amc_asf_and_npy_files(results, index, sample_features, cmu_dir, tmp_path, capsys):  # noqa: F811
+    amc = cmu_dir / "subjects" / "01" / "01_07.amc"
+    code, out, _ = run_cli(capsys, "query", "--amc", amc, "--out", results, "--format", "json")
+    assert code == 0
+    expected = expected_rows(amc_features(amc), sample_features)
+    assert [tuple(r.values()) for r in json.loads(out)] == expected and expected
+    code, again, _ = run_cli(capsys, "query", "--amc", amc, "--asf", amc.with_name("01.asf"), "--out", results,
+                             "--format", "json")
+    assert code == 0 and again == out
+
+    recording = warped_slice(sample_features["02_02"], 60, 300, 1.15, seed=4)
+    np.save(tmp_path / "take_7.npy", recording)
+    code, out, _ = run_cli(capsys, "query", "--npy", tmp_path / "take_7.npy", "--out", results)
+    lines = out.splitlines()
+    expected = expected_rows(recording, sample_features)
+    assert code == 0 and {r[0] for r in expected} == {"02_01", "02_02"}
+    assert lines[0] == (f"query take_7 (new recording; eps 0.25, l 60, delta 0.1): 2 connectable sequence(s), "
+                        f"{len(expected)} maximal connection(s)")
+    assert len(lines) == 2 + len(expected)
+
+
+def test_grid_lookup_finds_exactly_the_block_pairs_within_the_threshold(index, sample_features, cmu_dir):  # noqa: F811
+    threshold = block_threshold(0.25, 0.1, 0.1)
+    library_refs = index._refs  # grid order: the rows lookup() returns
+    for query in (amc_features(cmu_dir / "subjects" / "01" / "01_02.amc"), sample_features["02_03"]):
+        summary = summarize(query, 0.1)
+        q, lib = index.lookup(summary)
+        brute = np.argwhere(_matching_matrix_checked(summary.refs, library_refs, threshold))
+        assert sorted(zip(q.tolist(), lib.tolist())) == sorted(map(tuple, brute.tolist()))
+        assert len(brute) > 0
+
+
+def test_lookup_keeps_pairs_at_the_threshold_exactly():
+    # Feature-like frames in [0, 1]^30 lie far apart (> delta), so every frame is its own block and
+    # references are frames. Query frame i sits at eps + 2 delta (times 1 -/+ 1e-9) from library
+    # frame i: inside for even i, outside for odd i. The float32 prefilter must not lose the former.
+    rng = np.random.default_rng(11)
+    library = {f"s{k}": rng.uniform(0, 1, (40, 30)) for k in range(6)}
+    index = BlockIndex.from_features(library, 0.25, 1, 0.1, dims=2)
+    threshold = block_threshold(0.25, 0.1, 0.1)
+    frames = np.concatenate([library[s] for s in sorted(library)])
+    directions = rng.normal(size=frames.shape)
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    inside = np.arange(len(frames)) % 2 == 0
+    query = frames + directions * threshold * np.where(inside, 1 - 1e-9, 1 + 1e-9)[:, None]
+    summary = summarize(query, 0.1)
+    assert summary.n_blocks == len(query) and index.n_blocks == len(frames)
+    q, lib = index.lookup(summary)
+    found = set(zip(q.tolist(), lib.tolist()))
+    brute = np.argwhere(_matching_matrix_checked(summary.refs, index._refs, threshold))
+    assert found == set(map(tuple, brute.tolist()))
+    row_of_frame = {tuple(r): k for k, r in enumerate(index._refs.tolist())}
+    own = [(i, row_of_frame[tuple(f)]) in found for i, f in enumerate(frames.tolist())]
+    assert own == inside.tolist()
+
+
+def test_online_index_on_the_shared_cmu_library_prunes_and_stays_exact(cmu_dir):  # noqa: F811
+    library = library_features(cmu_dir)
+    index = BlockIndex.from_features(library, 0.25, 60, 0.1, dims=2)
+    axes = index.projection
+    assert np.allclose(axes @ axes.T, np.eye(2), atol=1e-12)
+    rng = np.random.default_rng(5)
+    pruned = 0
+    for seq_id in ("01_02", "02_01", "02_07", "02_10"):
+        source = library[seq_id]
+        start = int(rng.integers(0, len(source) - 300))
+        query = warped_slice(source, start, start + 300, float(rng.uniform(0.8, 1.25)), seed=start)
+        rows, stats = index.query_with_stats(query)
+        assert as_tuples(rows) == expected_rows(query, library), seq_id
+        assert seq_id in set(rows.seq)
+        pruned += stats.sequences_joined < len(library)
+    assert pruned >= 2
+
+
+def test_principal_axes_are_orthonormal_for_any_sample_size():
+    rng = np.random.default_rng(0)
+    for n in (0, 1, 5, 40000):
+        axes = principal_axes(rng.normal(size=(n, 30)) * np.linspace(1, 3, 30), 3, seed=1)
+        assert axes.shape == (3, 30) and np.allclose(axes @ axes.T, np.eye(3), atol=1e-10)
+    stretched = rng.normal(size=(500, 30)) * np.r_[10.0, np.ones(29)]
+    assert abs(principal_axes(stretched, 1)[0, 0]) > 0.99
