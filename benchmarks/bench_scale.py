@@ -312,9 +312,9 @@ def run_size(spark, sources, n: int, args, workdir: Path) -> dict:
 
 
 def _read_connections(out) -> pd.DataFrame:
-    from deltalake import DeltaTable
+    from jobs.query import read_table
 
-    return DeltaTable(tables.table_path(out, "connections")).to_pyarrow_dataset().to_table().to_pandas()
+    return read_table(out, "connections")
 
 
 def _stage_times(probe: Probe, started: float, ended: float) -> dict:

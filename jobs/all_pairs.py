@@ -211,8 +211,7 @@ def run_all_pairs(spark, config: Config, *, partitions: int | None = None, log=p
     summary.pairs_after_filter = survivors.count()
 
     # Stage 5: the join itself, appended in one transaction.
-    seq_path = tables.table_path(out, "sequences")
-    connections = join_candidate_pairs(survivors, seq_path, j.eps, j.l, j.delta, j.method, run_id, partitions).cache()
+    connections = join_candidate_pairs(survivors, out, j.eps, j.l, j.delta, j.method, run_id, partitions).cache()
     counts = connections.agg(F.count("*").alias("n"), F.countDistinct("seq_a", "seq_b").alias("pairs")).first()
     summary.connections, summary.connectable_pairs = int(counts.n), int(counts.pairs)
     tables.append(connections, out, "connections")

@@ -1,8 +1,8 @@
 """Stage 5: the block-wise l-epsilon-join of each surviving pair, in a pandas UDF.
 
 Pairs are partitioned by ``seq_a``; each task reads the features of the sequences it needs from
-the ``sequences`` Delta table once (through delta-rs, the table's current files only) and keeps
-them, with their block summaries, for all of its pairs.
+the ``sequences`` Delta table once (through delta-rs, the table's current files only, see
+:func:`jobs.query.read_arrow`) and keeps them, with their block summaries, for all of its pairs.
 """
 from __future__ import annotations
 
@@ -14,47 +14,26 @@ import pandas as pd
 from .schemas import CONNECTIONS
 
 
-def load_features(sequences_path: str, seq_ids) -> dict[str, np.ndarray]:
-    """Read the feature matrices of ``seq_ids`` from the ``sequences`` Delta table.
+def _features_of(out: str, seq_ids) -> dict[str, np.ndarray]:
+    from jobs.query import load_features
 
-    Parameters
-    ----------
-    sequences_path : str
-        Folder of the Delta table.
-    seq_ids : iterable of str
-
-    Returns
-    -------
-    dict
-        ``seq_id -> (n_frames, dim) float32``.
-    """
-    import pyarrow.compute as pc
-    from deltalake import DeltaTable
-
-    dataset = DeltaTable(sequences_path).to_pyarrow_dataset()
-    wanted = sorted(set(seq_ids))
-    table = dataset.to_table(
-        columns=["seq_id", "n_frames", "dim", "features", "status"],
-        filter=pc.field("seq_id").isin(wanted) & (pc.field("status") == "ok"),
-    )
-    out = {}
-    for row in table.to_pylist():
-        out[row["seq_id"]] = np.asarray(row["features"], dtype=np.float32).reshape(row["n_frames"], row["dim"])
-    missing = set(wanted) - set(out)
+    wanted = set(seq_ids)
+    features = load_features(out, wanted)
+    missing = wanted - set(features)
     if missing:
-        raise RuntimeError(f"sequences missing from {sequences_path}: {sorted(missing)[:5]}")
-    return out
+        raise RuntimeError(f"sequences missing from {out}/sequences: {sorted(missing)[:5]}")
+    return features
 
 
-def join_candidate_pairs(pairs_df, sequences_path: str, eps: float, l: int, delta: float, method: str, run_id: str, partitions: int):
+def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, method: str, run_id: str, partitions: int):
     """Run the block-wise join on every candidate pair and return ``connections`` rows.
 
     Parameters
     ----------
     pairs_df : pyspark.sql.DataFrame
         ``(seq_a, seq_b, ...)`` pairs to join.
-    sequences_path : str
-        The ``sequences`` Delta table.
+    out : str
+        Results folder holding the ``sequences`` Delta table.
     eps, l, delta, method
         Join parameters.
     run_id : str
@@ -76,7 +55,7 @@ def join_candidate_pairs(pairs_df, sequences_path: str, eps: float, l: int, delt
         pairs = pd.concat(batches, ignore_index=True)
         if pairs.empty:
             return
-        features = load_features(sequences_path, set(pairs.seq_a) | set(pairs.seq_b))
+        features = _features_of(out, set(pairs.seq_a) | set(pairs.seq_b))
         summaries = {}
 
         def summary(seq_id):
