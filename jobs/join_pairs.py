@@ -63,13 +63,13 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
                 summaries[seq_id] = summarize(features[seq_id], delta)
             return summaries[seq_id]
 
-        out = []
+        frames = []
         for a, b in zip(pairs.seq_a, pairs.seq_b):
             rows, _ = join_sequences(features[a], features[b], eps, l, summaries=(summary(a), summary(b)), method=method)
             if len(rows):
-                out.append(_rows_frame(a, b, rows, eps, l, delta, run_id))
-        if out:
-            yield pd.concat(out, ignore_index=True)
+                frames.append(_rows_frame(a, b, rows, eps, l, delta, run_id))
+        if frames:
+            yield pd.concat(frames, ignore_index=True)
 
     return pairs_df.select("seq_a", "seq_b").repartition(partitions, "seq_a").mapInPandas(join_batches, CONNECTIONS)
 
