@@ -40,6 +40,8 @@ if str(ROOT) not in sys.path:
 
 import numba  # noqa: E402
 
+from benchmarks.common import bare_full_matrix, bare_gemm, machine_info  # noqa: E402
+
 import wtsj_core  # noqa: E402
 from wtsj_core import join_matrix, l_eps_join  # noqa: E402
 from wtsj_core.join import find_regions, refine_regions  # noqa: E402
@@ -167,18 +169,6 @@ def adversarial_cases(size: int, seed: int):
 # --------------------------------------------------------------------------------------------
 # Timing helpers
 # --------------------------------------------------------------------------------------------
-def bare_full_matrix(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """The floor: the full float64 distance matrix with BLAS (norms included)."""
-    pn = np.einsum("ij,ij->i", P, P)
-    qn = np.einsum("ij,ij->i", Q, Q)
-    return np.sqrt(np.maximum(pn[:, None] + qn[None, :] - 2 * P @ Q.T, 0))
-
-
-def bare_gemm(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
-    """Only the BLAS product ``P @ Q.T`` (float64): the part no exact method can skip."""
-    return P @ Q.T
-
-
 def timed(fn, *args, **kwargs):
     """Run ``fn`` once; return (seconds, result)."""
     t0 = time.perf_counter()
@@ -407,40 +397,6 @@ def table(headers, rows) -> str:
     out = ["  ".join(c.rjust(w) for c, w in zip(cells[0], widths)), line]
     out += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells[1:]]
     return "\n".join(out)
-
-
-def machine_info() -> dict:
-    try:
-        affinity = len(os.sched_getaffinity(0))
-    except AttributeError:
-        affinity = None
-    blas = "unknown"
-    try:
-        deps = np.show_config(mode="dicts").get("Build Dependencies", {})
-        b = deps.get("blas", {})
-        blas = f"{b.get('name', '?')} {b.get('version', '?')}"
-        cfg = b.get("openblas configuration")
-        if cfg:
-            blas += f" ({cfg})"
-    except Exception:  # older numpy: no dict mode
-        pass
-    cpu = platform.processor() or "?"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    threads = {k: os.environ[k] for k in
-               ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
-               if k in os.environ}
-    return {
-        "loadavg_start": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-        "nproc": affinity, "cpu_count": os.cpu_count(), "cpu": cpu,
-        "platform": platform.platform(), "python": sys.version.split()[0],
-        "numpy": np.__version__, "numba": numba.__version__, "blas": blas, "thread_env": threads,
-    }
 
 
 def print_header(args, machine, calib, warm_s):
