@@ -40,7 +40,7 @@ if str(ROOT) not in sys.path:
 
 import numba  # noqa: E402
 
-from benchmarks.common import bare_full_matrix, bare_gemm, machine_info  # noqa: E402
+from benchmarks.common import bare_full_matrix, bare_gemm, machine_info, table  # noqa: E402
 
 import wtsj_core  # noqa: E402
 from wtsj_core import join_matrix, l_eps_join  # noqa: E402
@@ -390,13 +390,6 @@ def fmt_ms(seconds: float) -> str:
     return f"{seconds * 1e3:.2f}"
 
 
-def table(headers, rows) -> str:
-    cells = [[str(h) for h in headers]] + [[str(c) for c in r] for r in rows]
-    widths = [max(len(r[k]) for r in cells) for k in range(len(headers))]
-    line = "  ".join("-" * w for w in widths)
-    out = ["  ".join(c.rjust(w) for c, w in zip(cells[0], widths)), line]
-    out += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells[1:]]
-    return "\n".join(out)
 
 
 def print_header(args, machine, calib, warm_s):

@@ -54,3 +54,13 @@ def bare_full_matrix(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
 def bare_gemm(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """Only the BLAS product ``P @ Q.T`` (float64): the part no exact method can skip."""
     return P @ Q.T
+
+
+def table(headers, rows) -> str:
+    """Format ``rows`` under ``headers`` as a right-aligned plain-text table."""
+    cells = [[str(h) for h in headers]] + [[str(c) for c in r] for r in rows]
+    widths = [max(len(r[k]) for r in cells) for k in range(len(headers))]
+    line = "  ".join("-" * w for w in widths)
+    out = ["  ".join(c.rjust(w) for c, w in zip(cells[0], widths)), line]
+    out += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells[1:]]
+    return "\n".join(out)
