@@ -33,6 +33,7 @@ class RunSummary:
 
     run_id: str
     status: str = "started"
+    started_at: datetime = field(default_factory=lambda: datetime.now(timezone.utc))
     sequences_total: int = 0
     sequences_new: int = 0
     sequences_error: int = 0
@@ -94,7 +95,7 @@ def _run_row(spark, run_id: str, config: Config, summary: RunSummary, projection
         summary.seconds,
     )
     proj = None if projection is None else [float(v) for v in projection.ravel()]
-    row = (run_id, summary.status, datetime.now(timezone.utc), finished, str(config.library), j.eps, j.l,
+    row = (run_id, summary.status, summary.started_at, finished, str(config.library), j.eps, j.l,
            j.delta, j.method, config.grid.dims, *counts, proj)
     return spark.createDataFrame([row], RUNS)
 
