@@ -37,7 +37,6 @@ import argparse
 import gc
 import json
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -47,8 +46,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
-
-import numba  # noqa: E402
 
 from benchmarks.common import bare_full_matrix, bare_gemm, machine_info, table  # noqa: E402
 
@@ -112,8 +109,6 @@ def ms(seconds: float) -> str:
 
 def pct(x: float) -> str:
     return f"{x * 100:.2f}%"
-
-
 
 
 def section(title: str, lines=()):
@@ -645,7 +640,8 @@ def plot(path: Path, grid, summ_res, all_per, deltas, epsilons, delta0, eps0, n_
             label="pair-wise: whole join")
     ax.plot(epsilons, [r["stages_median_s"]["matrix"] * 1e3 for r in pw], "o--", color="tab:red",
             alpha=0.7, label="pair-wise: matrix stage")
-    ax.plot(epsilons, [rest(r) for r in pw], "o:", color="salmon", label="pair-wise: rest")
+    ax.plot(epsilons, [rest(r) for r in pw], "o:", color="salmon",
+            label="pair-wise: rest (filter, refine, validation)")
     ax.plot(epsilons, [r["wall_median_s"] * 1e3 for r in bw], "s-", color="tab:blue", lw=2,
             label=f"block-wise (δ={delta0}): whole join")
     ax.plot(epsilons, [r["stages_median_s"]["matrix"] * 1e3 for r in bw], "s--", color="tab:blue",
@@ -744,8 +740,8 @@ def parse_args(argv=None):
     ap.add_argument("--method", choices=("flood", "skywave"), default="flood",
                     help="refinement (default flood)")
     ap.add_argument("--seed", type=int, default=2009, help="pair-sampling seed (default 2009)")
-    ap.add_argument("--plot", type=Path, default=RESULTS / "blocks.png",
-                    help="PNG output (default benchmarks/results/blocks.png)")
+    ap.add_argument("--plot", type=Path, default=None,
+                    help="PNG output (default benchmarks/results/blocks.png; --quick: blocks_quick.png)")
     ap.add_argument("--no-plot", action="store_true", help="skip the PNG")
     ap.add_argument("--json", metavar="PATH", help="also write all figures to this JSON file")
     args = ap.parse_args(argv)
@@ -757,6 +753,8 @@ def parse_args(argv=None):
             setattr(args, name, small if quick else full)
     if args.subjects is None:
         args.subjects = ["02"] if quick else []
+    if args.plot is None:
+        args.plot = RESULTS / ("blocks_quick.png" if quick else "blocks.png")
     if min(args.pairs, args.repeats, args.target_repeats, args.summary_repeats) < 1 \
             or args.all_repeats < 0:
         ap.error("pairs and repeats must be >= 1 (--all-repeats >= 0)")
