@@ -47,7 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.common import bare_full_matrix, bare_gemm, machine_info, table  # noqa: E402
+from benchmarks.common import bare_full_matrix, bare_gemm, machine_info, print_machine, table  # noqa: E402
 
 from wtsj_core import join_sequences, summarize  # noqa: E402
 from wtsj_core.mocap import iter_library, load_features  # noqa: E402
@@ -386,15 +386,7 @@ def print_header(args, machine, seqs, load_s, warm_s, n_pairs_all):
     print("=" * 100)
     print("WTSJ block-wise join benchmark (issue 3; paper Sec. V, VI-C, Fig. 16 and 18)")
     print("=" * 100)
-    print(f"machine : nproc {machine['nproc']} (os.cpu_count {machine['cpu_count']}), {machine['cpu']}")
-    print(f"          {machine['platform']}, Python {machine['python']}")
-    print(f"          numpy {machine['numpy']}, numba {machine['numba']}, BLAS {machine['blas']}")
-    if machine["loadavg_start"]:
-        print("          load average at start (1/5/15 min): "
-              + " / ".join(f"{x:.2f}" for x in machine["loadavg_start"])
-              + "  (other processes on the machine skew the figures; compare within one run)")
-    if machine["thread_env"]:
-        print(f"          thread env: {machine['thread_env']}")
+    print_machine(machine)
     lengths = sorted(len(F) for F in seqs.values())
     frames = sum(lengths)
     print(f"library : {args.data}" + (f" (subjects {', '.join(args.subjects)} only)" if args.subjects else ""))

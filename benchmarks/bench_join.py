@@ -40,7 +40,7 @@ if str(ROOT) not in sys.path:
 
 import numba  # noqa: E402
 
-from benchmarks.common import bare_full_matrix, bare_gemm, machine_info, table  # noqa: E402
+from benchmarks.common import bare_full_matrix, bare_gemm, machine_info, print_machine, table  # noqa: E402
 
 import wtsj_core  # noqa: E402
 from wtsj_core import join_matrix, l_eps_join  # noqa: E402
@@ -396,15 +396,7 @@ def print_header(args, machine, calib, warm_s):
     print("=" * 100)
     print("WTSJ l-eps-join benchmark (issue 2)")
     print("=" * 100)
-    print(f"machine : nproc {machine['nproc']} (os.cpu_count {machine['cpu_count']}), {machine['cpu']}")
-    print(f"          {machine['platform']}, Python {machine['python']}")
-    print(f"          numpy {machine['numpy']}, numba {machine['numba']}, BLAS {machine['blas']}")
-    if machine["loadavg_start"]:
-        print("          load average at start (1/5/15 min): "
-              + " / ".join(f"{x:.2f}" for x in machine["loadavg_start"])
-              + "  (other processes on the machine skew the figures; compare within one run)")
-    if machine["thread_env"]:
-        print(f"          thread env: {machine['thread_env']}")
+    print_machine(machine)
     print(f"params  : eps {args.eps}, l {args.l}, d {DIM}, sizes {args.sizes} (m = n), "
           f"repeats {args.repeats} (<= {repeats_for(3000, args.repeats)} for 3000, "
           f"<= {repeats_for(5000, args.repeats)} above), seed {args.seed}")

@@ -64,3 +64,16 @@ def table(headers, rows) -> str:
     out = ["  ".join(c.rjust(w) for c, w in zip(cells[0], widths)), line]
     out += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells[1:]]
     return "\n".join(out)
+
+
+def print_machine(machine: dict) -> None:
+    """Print the machine lines of a benchmark header from :func:`machine_info`."""
+    print(f"machine : nproc {machine['nproc']} (os.cpu_count {machine['cpu_count']}), {machine['cpu']}")
+    print(f"          {machine['platform']}, Python {machine['python']}")
+    print(f"          numpy {machine['numpy']}, numba {machine['numba']}, BLAS {machine['blas']}")
+    if machine["loadavg_start"]:
+        print("          load average at start (1/5/15 min): "
+              + " / ".join(f"{x:.2f}" for x in machine["loadavg_start"])
+              + "  (other processes on the machine skew the figures; compare within one run)")
+    if machine["thread_env"]:
+        print(f"          thread env: {machine['thread_env']}")
