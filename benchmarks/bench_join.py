@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the exact l-eps-join (issue 2): prints figures, never asserts a time.
+"""Benchmark of the exact l-eps-join: prints figures, never asserts a time.
 
 What it measures, all in one run so that the figures can be read as ratios:
 
@@ -43,16 +43,16 @@ import numba  # noqa: E402
 from benchmarks.common import bare_full_matrix, bare_gemm, machine_info, print_machine, table  # noqa: E402
 
 import wtsj_core  # noqa: E402
-from wtsj_core import join_matrix, l_eps_join  # noqa: E402
+from wtsj_core import join_matrix, l_eps_join, resample_frames  # noqa: E402
 from wtsj_core.join import find_regions, refine_regions  # noqa: E402
-from wtsj_core.matching import _matching_matrix_checked  # noqa: E402
+from wtsj_core.matching import matching_matrix_trusted  # noqa: E402
 from tests.matrices import band, fed_block  # noqa: E402
 from tests.naive import naive_join_matrix, naive_matching_matrix  # noqa: E402
 
 DIM = 30
 DEFAULT_SIZES = (500, 1000, 1500, 2000, 3000, 5000)
 DEFAULT_NAIVE_SIZES = (120, 200)
-TARGET_SIZE = 1500  # issue 2: at 1,500 x 1,500 the join costs at most TARGET_RATIO x the bare matrix
+TARGET_SIZE = 1500  # target: at 1,500 x 1,500 the join costs at most TARGET_RATIO x the bare matrix
 TARGET_RATIO = 2.0
 
 # Random-walk calibration (checked by calibration() and printed): a mean-reverting walk
@@ -112,10 +112,7 @@ def plant_segments(rng, P, Q, count):
         pos = np.linspace(0.0, length - 1.0, q_len)
         jitter = np.convolve(rng.standard_normal(q_len + 8), np.ones(9) / 3.0, mode="valid")[:q_len]
         pos = np.clip(pos + PLANT_TIME_JITTER * np.clip(jitter, -1, 1), 0.0, length - 1.0) + p0
-        lo = np.floor(pos).astype(np.int64)
-        hi = np.minimum(lo + 1, m - 1)
-        frac = (pos - lo)[:, None]
-        seg = (1.0 - frac) * P[lo] + frac * P[hi]
+        seg = resample_frames(P, pos)
         seg += PLANT_NOISE * rng.standard_normal(seg.shape)
         Q[q0 : q0 + q_len] = np.clip(seg, 0.0, 1.0)
         planted.append((p0, p0 + length - 1, q0, q0 + q_len - 1, q_len / length))
@@ -217,7 +214,7 @@ def warm_up(eps: float, l: int) -> float:
     t0 = time.perf_counter()
     P, Q, _ = make_pair(200, seed=1)
     bare_full_matrix(P, Q)
-    M = _matching_matrix_checked(P, Q, eps)
+    M = matching_matrix_trusted(P, Q, eps)
     for use_filter in (True, False):
         regions = find_regions(M, l, use_filter)
         for method in ("flood", "skywave"):
@@ -265,7 +262,7 @@ def bench_random_walk(sizes, repeats, eps, l, seed, failures):
                     times["gemm"].append(t)
                     del G
                 elif step == "staged":
-                    t, M = timed(_matching_matrix_checked, P, Q, eps)
+                    t, M = timed(matching_matrix_trusted, P, Q, eps)
                     times["matrix"].append(t)
                     t, regions = timed(find_regions, M, l, True)
                     times["filter"].append(t)
@@ -394,7 +391,7 @@ def fmt_ms(seconds: float) -> str:
 
 def print_header(args, machine, calib, warm_s):
     print("=" * 100)
-    print("WTSJ l-eps-join benchmark (issue 2)")
+    print("WTSJ l-eps-join benchmark")
     print("=" * 100)
     print_machine(machine)
     print(f"params  : eps {args.eps}, l {args.l}, d {DIM}, sizes {args.sizes} (m = n), "
@@ -420,7 +417,7 @@ def print_random_walk(results):
     print("1. Random walks with planted warped segments: median ms per join")
     print("   bare = BLAS full float64 distance matrix (the floor); total = matrix + filter + refine;")
     print("   gemm = P @ Q.T alone (float64 BLAS, no norms/sqrt); e2e = l_eps_join(P, Q, eps, l, method)")
-    print("   end to end; ratio = time / bare (the issue's measure); e2e/gemm = end to end / gemm alone;")
+    print("   end to end; ratio = time / bare (the measure of the target); e2e/gemm = end to end / gemm alone;")
     print("   min e2e/bare = fastest l_eps_join(flood) / fastest bare (less sensitive to a busy machine)")
     print("-" * 100)
     rows = []
@@ -455,7 +452,7 @@ def print_random_walk(results):
     for r in results:
         if r["n"] == TARGET_SIZE:
             ok = max(r["ratio_e2e_flood"], r["ratio_flood"]) <= TARGET_RATIO
-            print(f"   target (issue 2) at {TARGET_SIZE} x {TARGET_SIZE}: join <= {TARGET_RATIO:g}x bare -> "
+            print(f"   target at {TARGET_SIZE} x {TARGET_SIZE}: join <= {TARGET_RATIO:g}x bare -> "
                   f"flood {r['ratio_flood']:.2f}x staged / {r['ratio_e2e_flood']:.2f}x e2e, "
                   f"skywave {r['ratio_skywave']:.2f}x / {r['ratio_e2e_skywave']:.2f}x: "
                   f"{'met' if ok else 'NOT met'} (flood)")
@@ -509,7 +506,7 @@ def print_adversarial(results, size, l):
 # --------------------------------------------------------------------------------------------
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(
-        description="Benchmark of the exact l-eps-join (issue 2). Prints figures; exits non-zero "
+        description="Benchmark of the exact l-eps-join. Prints figures; exits non-zero "
                     "only if outputs that must be identical differ.")
     ap.add_argument("--quick", action="store_true",
                     help="fast smoke run (a few seconds): small sizes, 2 repeats, small adversarial")

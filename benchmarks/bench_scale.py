@@ -1,21 +1,21 @@
 #!/usr/bin/env python3
-"""Scale benchmark of the all-pairs Spark job (issue 5): prints figures, never asserts a time.
+"""Scale benchmark of the all-pairs Spark job: prints figures, never asserts a time.
 
 For each N in ``--sizes``: a synthetic library of N sequences of 500-3000 frames is generated
-from the real CMU features (:mod:`jobs.synthetic`: families of 2-4 sequences share planted,
+from the real CMU features (:mod:`benchmarks.synthetic`: families of 2-4 sequences share planted,
 time-warped segments; families are isolated from each other by per-family cube symmetries), then
 the job runs embedded (``build_session("local[*]")`` + ``run_all_pairs``) into a fresh temporary
 results folder. Printed per N:
 
 * generation time; job wall time, split into stages (ingest, summarize, projection, grid join,
   block filter, join UDF + write). Stage boundaries are taken by wrapping the job's stage
-  functions (``jobs.ingest.ingest``, ``jobs.summarize.summarize_sequences``, ...) with
+  functions (``jobs.pipeline.ingest.ingest``, ``jobs.pipeline.summarize.summarize_sequences``, ...) with
   timestamping shims for the run: a stage function is called right after the action of the
   previous stage finished, so the gaps are the stages' times;
 * pairs considered and surviving each pruning stage (``RunSummary``), block pairs of the grid;
 * the fraction of *unrelated* pairs (not in ``planted.csv``) pruned before the join UDF. The job
   does not expose which pairs reached stage 5 (``RunSummary`` only has counts); the shim around
-  ``jobs.join_pairs.join_candidate_pairs`` collects its (cached) input pairs. The hook the job
+  ``jobs.pipeline.join_pairs.join_candidate_pairs`` collects its (cached) input pairs. The hook the job
   would need: return or persist the stage-4 survivor list (e.g. a ``candidates`` table or a
   ``RunSummary.survivors`` field);
 * shuffle read/write bytes: from the driver's live status store
@@ -27,16 +27,16 @@ results folder. Printed per N:
 * a spot check of exactness: ``--check`` sampled candidate pairs and pruned pairs are joined
   directly with ``wtsj_core.l_eps_join``; the job's rows must be the same (pruned: none).
 
-Targets (issue 5): N = 1,000 in at most 10 minutes on a 2-core machine, >= 95 % of unrelated pairs
+Targets: N = 1,000 in at most 10 minutes on a 2-core machine, >= 95 % of unrelated pairs
 pruned before the UDF. ``--time-limit`` cancels a run that exceeds it (the stage it reached and
 the elapsed time are printed). The plot ``benchmarks/results/scale.png`` shows time vs N
-(``--plot-with`` adds earlier ``--json`` results, e.g. of a separate N = 1000 run).
+(``--plot-with`` adds the results of other ``--json`` files, e.g. of a separate N = 1000 run).
 
 Usage::
 
     .venv/bin/python benchmarks/bench_scale.py --quick            # N = 10, ~2 min with the Spark start
-    .venv/bin/python benchmarks/bench_scale.py --sizes 100 300 --json /tmp/scale_small.json
-    .venv/bin/python benchmarks/bench_scale.py --sizes 1000 --time-limit 1500 --plot-with /tmp/scale_small.json
+    .venv/bin/python benchmarks/bench_scale.py --sizes 100 300 --json OUT/scale_small.json
+    .venv/bin/python benchmarks/bench_scale.py --sizes 1000 --time-limit 1500 --plot-with OUT/scale_small.json
 """
 from __future__ import annotations
 
@@ -59,8 +59,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from jobs import tables  # noqa: E402
-from jobs.synthetic import load_sources, make_library  # noqa: E402
+from jobs.pipeline import tables  # noqa: E402
+from benchmarks.synthetic import load_sources, make_library  # noqa: E402
 
 DEFAULT_SOURCE = ROOT.parent / "shared" / "data" / "cmu"
 DEFAULT_PLOT = ROOT / "benchmarks" / "results" / "scale.png"
@@ -68,12 +68,12 @@ TARGET_N, TARGET_SECONDS, TARGET_PRUNED = 1000, 600.0, 0.95
 
 # (module, function, stage that starts when it is called)
 STAGE_HOOKS = [
-    ("jobs.ingest", "ingest", "ingest"),
-    ("jobs.summarize", "summarize_sequences", "summarize"),
-    ("jobs.grid_join", "fit_projection", "projection"),
-    ("jobs.grid_join", "grid_block_pairs", "grid join"),
-    ("jobs.pair_filter", "filter_pairs", "block filter"),
-    ("jobs.join_pairs", "join_candidate_pairs", "join UDF + write"),
+    ("jobs.pipeline.ingest", "ingest", "ingest"),
+    ("jobs.pipeline.summarize", "summarize_sequences", "summarize"),
+    ("jobs.pipeline.grid_join", "fit_block_projection", "projection"),
+    ("jobs.pipeline.grid_join", "grid_block_pairs", "grid join"),
+    ("jobs.pipeline.pair_filter", "filter_pairs", "block filter"),
+    ("jobs.pipeline.join_pairs", "join_candidate_pairs", "join UDF + write"),
 ]
 
 
@@ -202,7 +202,7 @@ class Watchdog:
 
 
 def run_size(spark, sources, n: int, args, workdir: Path) -> dict:
-    from jobs.all_pairs import run_all_pairs
+    from jobs.pipeline.run import run_all_pairs
     from jobs.config import load_config
 
     lib, out = workdir / f"lib_{n}", workdir / f"out_{n}"
@@ -312,7 +312,7 @@ def run_size(spark, sources, n: int, args, workdir: Path) -> dict:
 
 
 def _read_connections(out) -> pd.DataFrame:
-    from jobs.query import read_table
+    from jobs.results import read_table
 
     return read_table(out, "connections")
 
@@ -376,7 +376,7 @@ def main(argv=None) -> int:
     parser.add_argument("--workdir", type=Path, default=None, help="keep libraries and results here")
     parser.add_argument("--json", type=Path, default=None, help="write the figures here")
     parser.add_argument("--plot", type=Path, default=DEFAULT_PLOT)
-    parser.add_argument("--plot-with", type=Path, nargs="*", default=[], help="earlier --json files to plot too")
+    parser.add_argument("--plot-with", type=Path, nargs="*", default=[], help="other --json files to plot too")
     args = parser.parse_args(argv)
     sizes = [10] if args.quick else args.sizes
     if args.quick:
@@ -420,11 +420,11 @@ def main(argv=None) -> int:
         if tmp:
             shutil.rmtree(tmp, ignore_errors=True)
 
-    earlier = []
+    other = []
     for p in args.plot_with:
-        earlier += json.loads(Path(p).read_text())
+        other += json.loads(Path(p).read_text())
     ns_now = {r["n"] for r in results}
-    all_results = [r for r in earlier if r["n"] not in ns_now] + results
+    all_results = [r for r in other if r["n"] not in ns_now] + results
     print("\n=== summary ===")
     print(f"{'N':>6} {'frames':>9} {'gen s':>7} {'job s':>8} {'considered':>10} {'grid':>8} {'filter':>7} "
           f"{'unrel. pruned':>13} {'recall':>7} {'shuffle MB':>10}  dominant stage")

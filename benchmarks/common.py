@@ -9,6 +9,8 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from jobs.text_table import format_table
+
 
 def machine_info() -> dict:
     try:
@@ -57,13 +59,8 @@ def bare_gemm(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
 
 
 def table(headers, rows) -> str:
-    """Format ``rows`` under ``headers`` as a right-aligned plain-text table."""
-    cells = [[str(h) for h in headers]] + [[str(c) for c in r] for r in rows]
-    widths = [max(len(r[k]) for r in cells) for k in range(len(headers))]
-    line = "  ".join("-" * w for w in widths)
-    out = ["  ".join(c.rjust(w) for c, w in zip(cells[0], widths)), line]
-    out += ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in cells[1:]]
-    return "\n".join(out)
+    """Format ``rows`` under ``headers`` as a right-aligned plain-text table with a rule line."""
+    return format_table(headers, rows, align="right", rule=True)
 
 
 def print_machine(machine: dict) -> None:

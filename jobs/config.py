@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from wtsj_core.join import METHODS
+from wtsj_core.validation import check_delta, check_eps, check_l
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "default.toml"
 
@@ -115,14 +116,19 @@ def _flatten_checked(raw: dict, path: Path) -> dict:
     return flat
 
 
+def _checked(key: str, check, value):
+    # The core's own argument checks decide; the message gains the config key.
+    try:
+        return check(value)
+    except ValueError as exc:
+        raise ConfigError(f"{key}: {exc}") from None
+
+
 def _build(flat: dict, path: Path) -> Config:
-    eps, l, delta, method = flat["eps"], flat["l"], flat["delta"], flat["method"]
-    if not (isinstance(eps, (int, float)) and 0 <= eps < float("inf")):
-        raise ConfigError(f"join.eps must be a finite number >= 0, got {eps!r}")
-    if isinstance(l, bool) or not isinstance(l, int) or l < 1:
-        raise ConfigError(f"join.l must be an integer >= 1, got {l!r}")
-    if not (isinstance(delta, (int, float)) and 0 < delta < float("inf")):
-        raise ConfigError(f"join.delta must be a finite number > 0, got {delta!r}")
+    eps = _checked("join.eps", check_eps, flat["eps"])
+    l = _checked("join.l", check_l, flat["l"])
+    delta = _checked("join.delta", check_delta, flat["delta"])
+    method = flat["method"]
     if method not in METHODS:
         raise ConfigError(f"join.method must be one of {sorted(METHODS)}, got {method!r}")
     dims, seed, partitions = flat["dims"], flat["seed"], flat["partitions"]

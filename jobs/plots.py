@@ -9,7 +9,6 @@ canvas (no display, no global pyplot state).
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -261,7 +260,7 @@ def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None) -> Path:
     pathlib.Path
         The PNG written.
     """
-    from jobs.query import QueryError, check_sequence_id, library_ids, load_features, pair_connections, resolve_run
+    from jobs.results import QueryError, check_sequence_id, library_ids, load_features, pair_connections, resolve_run
 
     if a == b:
         raise QueryError(f"plot pair needs two different sequences, got {a!r} twice")
@@ -291,7 +290,7 @@ def plot_library(out, path, eps=None, l=None, delta=None) -> Path:
     pathlib.Path
         The PNG written.
     """
-    from jobs.query import library_connections, library_ids, resolve_run
+    from jobs.results import library_connections, library_ids, resolve_run
 
     params = resolve_run(out, eps, l, delta)
     seq_ids = library_ids(out, params)
@@ -304,56 +303,3 @@ def _save(fig, path) -> Path:
     path = Path(path)
     fig.savefig(path, format="png")
     return path
-
-
-def add_plot_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the ``wtsj plot pair`` and ``wtsj plot library`` subcommands; handler :func:`run_plot`.
-
-    Parameters
-    ----------
-    parser : argparse.ArgumentParser
-        The ``plot`` subcommand's parser.
-
-    Returns
-    -------
-    None
-    """
-    kinds = parser.add_subparsers(dest="kind", required=True, metavar="KIND")
-    pair = kinds.add_parser("pair", help="matching matrix, candidate regions and connections of two sequences")
-    pair.add_argument("a", metavar="A", help="sequence of the rows")
-    pair.add_argument("b", metavar="B", help="sequence of the columns")
-    library = kinds.add_parser("library", help="connections per pair (heat map) and time scales")
-    for sub, default in ((pair, "pair.png"), (library, "library.png")):
-        sub.add_argument("--out", type=Path, metavar="DIR", help="results folder (default: config paths.out)")
-        sub.add_argument("-o", "--output", type=Path, default=Path(default), metavar="FILE.png", help=f"PNG to write (default {default})")
-        sub.add_argument("--eps", type=float, metavar="E", help="parameter set (default: the latest finished run's)")
-        sub.add_argument("-l", "--min-length", dest="l", type=int, help="parameter set")
-        sub.add_argument("--delta", type=float, metavar="D", help="parameter set")
-    parser.set_defaults(handler=run_plot)
-
-
-def run_plot(args) -> int:
-    """Run ``wtsj plot``; print the PNG written and return the exit status.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed :func:`add_plot_arguments` options.
-
-    Returns
-    -------
-    int
-        0 on success, 1 if the plot could not be made.
-    """
-    from jobs.query import default_out, failures, report_failure
-
-    try:
-        out = default_out(args)
-        if args.kind == "pair":
-            written = plot_pair(out, args.a, args.b, args.output, args.eps, args.l, args.delta)
-        else:
-            written = plot_library(out, args.output, args.eps, args.l, args.delta)
-    except failures() as exc:
-        return report_failure(exc)
-    print(f"wrote {written}")
-    return 0

@@ -24,7 +24,7 @@ import pytest  # noqa: E402
 
 @pytest.fixture
 def figure5():
-    """The paper's Fig. 5 matrix (DESIGN.md, 0-based), l = 5, and its only answer."""
+    """The paper's Fig. 5 matrix (0-based rows = P), l = 5, and its only answer P[1..5] x Q[1..6]."""
     from wtsj_core import Connection
 
     nodes = {2: [2], 3: [3, 6, 7, 8], 4: [4, 5, 6, 8], 5: [4, 6, 7, 8], 6: [3, 7], 7: [3]}
@@ -33,6 +33,67 @@ def figure5():
         for col in cols:
             M[row - 1, col - 1] = True
     return M, 5, [Connection(1, 5, 1, 6)]
+
+
+@pytest.fixture(scope="session")
+def cmu_dir() -> Path:
+    """The shared CMU library (subjects 01 and 02); fails loudly if it is not beside the repo."""
+    from .mocap_helpers import SHARED_CMU
+
+    if not (SHARED_CMU / "subjects" / "02" / "02.asf").is_file():
+        pytest.fail(f"shared CMU data not found at {SHARED_CMU} (expected ../shared beside the repo)")
+    return SHARED_CMU
+
+
+@pytest.fixture(scope="session")
+def subject02(cmu_dir: Path) -> Path:
+    """Subject 02 of the shared CMU library."""
+    return cmu_dir / "subjects" / "02"
+
+
+@pytest.fixture(scope="session")
+def sample_expected() -> dict:
+    """The bundled sample joined by the core, pair by pair (eps 0.25, l 60): ``(a, b) -> rows``.
+
+    Computed independently of the Spark job (pair-wise ``l_eps_join`` over every pair), so the
+    counts the tests expect come from here and are never written down by hand.
+    """
+    from .mocap_helpers import SAMPLE
+    from .spark_helpers import expected_connections, library_features
+
+    rows = expected_connections(library_features(SAMPLE), 0.25, 60)
+    by_pair: dict = {}
+    for row in sorted(rows):
+        by_pair.setdefault(row[:2], []).append(row)
+    return by_pair
+
+
+@pytest.fixture(scope="session")
+def sample_results(spark, tmp_path_factory, sample_expected) -> Path:
+    """The all-pairs job's results folder for the bundled sample (run once per test session)."""
+    from jobs.pipeline.run import run_all_pairs
+
+    from .mocap_helpers import SAMPLE
+    from .spark_helpers import job_config
+
+    out = tmp_path_factory.mktemp("sample_results") / "out"
+    summary = run_all_pairs(spark, job_config(SAMPLE, out))
+    expected = sum(len(rows) for rows in sample_expected.values())
+    assert summary.status == "done" and summary.connections == expected > 0
+    return out
+
+
+@pytest.fixture
+def cli(capsys):
+    """Run the ``wtsj`` command in-process: ``cli(*argv) -> (exit status, stdout, stderr)``."""
+    from jobs.cli import main
+
+    def run(*argv) -> tuple[int, str, str]:
+        code = main([str(a) for a in argv])
+        captured = capsys.readouterr()
+        return code, captured.out, captured.err
+
+    return run
 
 
 @pytest.fixture(scope="session")

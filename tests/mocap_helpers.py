@@ -4,7 +4,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from wtsj_core.mocap import BODY_POINTS, Motion, Skeleton
 from wtsj_core.mocap.kinematics import forward_kinematics_with_rotations, rest_positions
@@ -14,19 +13,6 @@ REPO = Path(__file__).resolve().parents[1]
 SHARED_CMU = REPO.parent / "shared" / "data" / "cmu"
 SAMPLE = REPO / "data" / "sample"
 SAMPLE_FRAMES = {"02_01": 343, "02_02": 298, "02_03": 173}
-
-
-@pytest.fixture(scope="session")
-def cmu_dir() -> Path:
-    """The shared CMU library (subjects 01 and 02); fails loudly if it is not beside the repo."""
-    if not (SHARED_CMU / "subjects" / "02" / "02.asf").is_file():
-        pytest.fail(f"shared CMU data not found at {SHARED_CMU} (expected ../shared beside the repo)")
-    return SHARED_CMU
-
-
-@pytest.fixture(scope="session")
-def subject02(cmu_dir: Path) -> Path:
-    return cmu_dir / "subjects" / "02"
 
 
 # -- editing real files (CRLF kept) -------------------------------------------------------------

@@ -115,3 +115,22 @@ def naive_summarize(P, delta):
         if i > m and not done:
             blocks.append((s - 1, m - 1, m - 1))
     return blocks
+
+
+def naive_close_pairs(A, B, threshold):
+    """Every ``(i, j)`` with ``||A[i] - B[j]|| <= threshold``, by the definition.
+
+    The squared distance is summed in float64 feature by feature (the definition's order),
+    vectorized over ``B`` only; no BLAS product and no rounding band are involved.
+    """
+    A = np.asarray(A, dtype=np.float64).reshape(len(A), -1)
+    B = np.asarray(B, dtype=np.float64).reshape(len(B), -1)
+    t2 = float(threshold) * float(threshold)
+    found = []
+    for i in range(len(A)):
+        total = np.zeros(len(B))
+        for k in range(A.shape[1]):
+            diff = A[i, k] - B[:, k]
+            total += diff * diff
+        found += [(i, int(j)) for j in np.flatnonzero(total <= t2)]
+    return found

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from wtsj_core import resample_frames
+
 
 def random_walk(rng, length, dim, step=0.02):
     """A smooth walk in [0, 1]^dim: cumulative Gaussian steps reflected at the walls."""
@@ -20,7 +22,7 @@ def plant(rng, P, Q, length, scale, jitter=0.005):
     warped = min(warped, n - 1)
     b = int(rng.integers(0, n - warped))
     src = np.linspace(a, a + length - 1, warped)
-    segment = np.array([np.interp(src, np.arange(m), P[:, k]) for k in range(P.shape[1])]).T
+    segment = resample_frames(P, src)
     Q = Q.copy()
     Q[b : b + warped] = np.clip(segment + rng.normal(0.0, jitter, segment.shape), 0.0, 1.0)
     return Q

@@ -7,7 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from jobs.config import load_config
-from jobs.ingest import FEATURE_DIM, library_files, read_feature_file
+from jobs.pipeline.ingest import library_files
+from wtsj_core.feature_file import read_feature_file
+from wtsj_core.mocap import FEATURE_DIM
 from wtsj_core import l_eps_join
 from wtsj_core.mocap import load_features
 

@@ -22,10 +22,10 @@ def test_overrides_win_and_none_keeps_the_file_value():
 @pytest.mark.parametrize(
     "replace, message",
     [
-        (("eps = 0.25", "eps = -1"), "join.eps must be"),
-        (("l = 60", "l = 0"), "join.l must be"),
+        (("eps = 0.25", "eps = -1"), "join.eps: eps must be finite and >= 0"),
+        (("l = 60", "l = 0"), "join.l: l must be >= 1"),
         (("l = 60", "l = 6.5"), "join.l has the wrong type"),
-        (("delta = 0.1", "delta = 0"), "join.delta must be"),
+        (("delta = 0.1", "delta = 0"), "join.delta: delta must be finite and > 0"),
         (('method = "flood"', 'method = "dfs"'), "join.method must be"),
         (("dims = 2", "dims = 9"), "grid.dims must be"),
         (("partitions = 0", "partitions = -2"), "spark.partitions must be"),
@@ -49,12 +49,13 @@ def test_missing_file_is_a_config_error(tmp_path):
         load_config(tmp_path / "nope.toml")
 
 
-def test_cli_reports_a_bad_value_in_one_line(capsys):
+def test_cli_reports_a_bad_value_in_one_line(capsys, tmp_path):
     from jobs.cli import main
 
-    assert main(["all-pairs", "--eps", "-1", "--out", "/tmp/never-written"]) == 1
+    assert main(["all-pairs", "--eps", "-1", "--out", str(tmp_path / "never-written")]) == 1
+    assert not (tmp_path / "never-written").exists()
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["wtsj: join.eps must be a finite number >= 0, got -1.0"]
+    assert err == ["wtsj: join.eps: eps must be finite and >= 0, got -1.0"]
 
 
 def test_cli_reports_a_missing_library(capsys, tmp_path):

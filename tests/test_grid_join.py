@@ -7,8 +7,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from jobs.grid_join import cell_side, fit_projection, grid_block_pairs, neighbour_cell_pairs
-from jobs.schemas import BLOCKS
+from jobs.pipeline.caching import CacheScope
+from jobs.pipeline.grid_join import fit_block_projection, grid_block_pairs
+from wtsj_core.grid import cell_side, neighbour_cell_pairs
+from jobs.pipeline.schemas import BLOCKS
 from wtsj_core import summarize
 from wtsj_core.blockwise import block_threshold
 
@@ -41,7 +43,8 @@ def brute_force(refs_by_seq, new=None) -> set:
 
 def grid_pairs(spark, refs_by_seq, projection, new=None) -> list:
     df = spark.createDataFrame(blocks_frame(refs_by_seq), BLOCKS)
-    rows = grid_block_pairs(spark, df, EPS, DELTA, projection, new).collect()
+    with CacheScope() as cache:
+        rows = grid_block_pairs(spark, df, EPS, DELTA, projection, new, cache=cache).collect()
     for r in rows:
         assert r.len_a == 2 and r.len_b == 2
     return [(r.seq_a, r.blk_a, r.seq_b, r.blk_b) for r in rows]
@@ -61,7 +64,7 @@ def walk_refs():
 @pytest.mark.parametrize("dims", [1, 3])
 def test_grid_join_equals_brute_force_on_walks(spark, walk_refs, dims):
     df = spark.createDataFrame(blocks_frame(walk_refs), BLOCKS)
-    projection = fit_projection(df, dims, seed=dims)
+    projection = fit_block_projection(df, dims, seed=dims)
     got = grid_pairs(spark, walk_refs, projection)
     expected = brute_force(walk_refs)
     assert len(got) == len(set(got)) and set(got) == expected and len(expected) > 100
@@ -103,5 +106,8 @@ def test_neighbour_cell_pairs_are_unordered_and_complete():
     cells = [(0, 0), (1, 1), (3, 0), (0, 1)]
     pairs = neighbour_cell_pairs(cells)
     assert pairs == sorted(set(pairs))
-    assert ("0,0", "1,1") in pairs and ("0,0", "0,0") in pairs
-    assert not any("3,0" in p and p != ("3,0", "3,0") for p in pairs)
+    assert ((0, 0), (1, 1)) in pairs and ((0, 0), (0, 0)) in pairs
+    assert not any((3, 0) in p and p != ((3, 0), (3, 0)) for p in pairs)
+    brute = {(min(a, b), max(a, b)) for a in cells for b in cells
+             if max(abs(x - y) for x, y in zip(a, b)) <= 1}
+    assert set(pairs) == brute

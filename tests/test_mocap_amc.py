@@ -10,7 +10,7 @@ import pytest
 from wtsj_core.mocap import CMU_FRAME_RATE, MocapParseError, load_features, read_amc, read_asf
 from wtsj_core.mocap.amc import read_amc_channels
 
-from .mocap_helpers import SHARED_CMU, cmu_dir, crlf_lines, line_number, subject02, write_crlf  # noqa: F401
+from .mocap_helpers import SHARED_CMU, crlf_lines, line_number, write_crlf
 
 SUBJECT02_FRAMES = {"02_01": 343, "02_02": 298, "02_03": 173, "02_04": 483, "02_05": 1854,
                     "02_06": 2235, "02_07": 2251, "02_08": 1500, "02_09": 1033, "02_10": 2645}

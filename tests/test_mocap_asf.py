@@ -6,7 +6,7 @@ import pytest
 
 from wtsj_core.mocap import MocapParseError, read_asf
 
-from .mocap_helpers import SAMPLE, cmu_dir, crlf_lines, line_number, subject02, write_crlf  # noqa: F401
+from .mocap_helpers import SAMPLE, crlf_lines, line_number, write_crlf
 
 
 def test_subject02_units_root_and_bone_count(subject02):

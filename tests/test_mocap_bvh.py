@@ -8,7 +8,7 @@ from wtsj_core.mocap import MocapParseError, geometric_features, load_features, 
 from wtsj_core.mocap import read_bvh
 from wtsj_core.mocap.amc import read_amc_channels
 
-from .mocap_helpers import ASF_TO_BVH, cmu_dir, subject02, write_bvh_from_amc  # noqa: F401
+from .mocap_helpers import ASF_TO_BVH, write_bvh_from_amc
 
 TINY_BVH = """\
 HIERARCHY

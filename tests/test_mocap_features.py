@@ -13,7 +13,7 @@ from wtsj_core.mocap import (BODY_POINTS, FEATURE_NAMES, FEATURES, MocapParseErr
                              geometric_features, raw_features, read_amc, read_asf)
 from wtsj_core.mocap.rotations import axis_rotations
 
-from .mocap_helpers import REPO, STANDING, cmu_dir, pose_motion, subject02  # noqa: F401
+from .mocap_helpers import REPO, STANDING, pose_motion
 
 INDEX = {name: k for k, name in enumerate(FEATURE_NAMES)}
 LOW = np.array([feature.low for feature in FEATURES])

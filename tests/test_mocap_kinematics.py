@@ -12,7 +12,6 @@ from wtsj_core.mocap.amc import read_amc_channels
 from wtsj_core.mocap.kinematics import forward_kinematics, rest_positions
 from wtsj_core.mocap.rotations import axis_rotations, euler_rotations
 
-from .mocap_helpers import cmu_dir, subject02  # noqa: F401
 
 SCALE = 0.0254 / 0.45
 angles_deg = st.floats(-720, 720, allow_nan=False, allow_infinity=False)

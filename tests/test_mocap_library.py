@@ -10,7 +10,7 @@ from wtsj_core.mocap import (MocapParseError, find_skeleton, geometric_features,
                              load_features, load_motion, read_asf)
 from wtsj_core.mocap.amc import read_amc_channels
 
-from .mocap_helpers import REPO, SAMPLE, SAMPLE_FRAMES, cmu_dir, subject02  # noqa: F401
+from .mocap_helpers import REPO, SAMPLE, SAMPLE_FRAMES
 
 SHARED_IDS = [f"01_{k:02d}" for k in range(1, 15)] + [f"02_{k:02d}" for k in range(1, 11)]
 ATTRIBUTION = ("The data used in this project was obtained from mocap.cs.cmu.edu. "

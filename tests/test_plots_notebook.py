@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -9,10 +10,11 @@ import numpy as np
 import pytest
 
 from jobs.plots import connection_counts, library_figure, pair_figure, ratio_ticks
-from jobs.query import library_connections, load_features, pair_connections, resolve_run
+from jobs.results import library_connections, load_features, pair_connections, resolve_run
 from wtsj_core import candidate_regions, matching_matrix
 
-from .test_query import run_cli, sample_results
+from .mocap_helpers import SAMPLE
+from .naive import naive_close_pairs
 
 REPO = Path(__file__).resolve().parents[1]
 NOTEBOOK = REPO / "notebooks" / "explore.ipynb"
@@ -20,8 +22,8 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def results(spark, tmp_path_factory) -> Path:
-    return sample_results(spark, tmp_path_factory)
+def results(sample_results) -> Path:
+    return sample_results
 
 
 def _artist(fig, gid):
@@ -31,7 +33,7 @@ def _artist(fig, gid):
 
 
 @pytest.mark.parametrize("a, b", [("02_01", "02_02"), ("02_02", "02_01")])
-def test_pair_figure_draws_the_matrix_the_candidate_regions_and_the_connections(results, a, b):
+def test_pair_figure_draws_the_matrix_the_candidate_regions_and_the_connections(results, sample_expected, a, b):
     params = resolve_run(results)
     features = load_features(results, [a, b])
     conns = pair_connections(results, a, b, params)
@@ -42,7 +44,7 @@ def test_pair_figure_draws_the_matrix_the_candidate_regions_and_the_connections(
     boxes = _artist(fig, "regions").get_paths()
     assert len(boxes) == len(regions) >= 1
     segments = _artist(fig, "connections").get_segments()
-    assert len(segments) == len(conns) == 41
+    assert len(segments) == len(conns) == len(sample_expected[tuple(sorted((a, b)))]) > 0
     starts = sorted((int(s[0][1]), int(s[0][0]), int(s[1][1]), int(s[1][0])) for s in segments)
     assert starts == sorted(map(tuple, conns[:, [0, 2, 1, 3]].tolist()))  # (row, col) of first and last nodes
     for p0, p1, q0, q1 in conns:  # every connection lies inside one candidate region (rows = a)
@@ -50,10 +52,10 @@ def test_pair_figure_draws_the_matrix_the_candidate_regions_and_the_connections(
     assert fig.axes[0].get_ylabel().startswith(a) and fig.axes[0].get_xlabel().startswith(b)
 
 
-def test_cli_plot_pair_and_library_write_pngs(results, tmp_path, capsys):
+def test_cli_plot_pair_and_library_write_pngs(results, tmp_path, cli):
     for argv, name in ((["plot", "pair", "02_01", "02_02"], "pair.png"), (["plot", "library"], "library.png")):
         target = tmp_path / name
-        code, out, err = run_cli(capsys, *argv, "--out", results, "-o", target)
+        code, out, err = cli(*argv, "--out", results, "-o", target)
         assert code == 0 and err == "" and out.strip() == f"wrote {target}"
         data = target.read_bytes()
         assert data.startswith(PNG_MAGIC) and len(data) > 20_000
@@ -61,17 +63,20 @@ def test_cli_plot_pair_and_library_write_pngs(results, tmp_path, capsys):
         assert width >= 500 and height >= 400
 
 
-def test_library_figure_counts_connections_per_pair(results):
+def test_library_figure_counts_connections_per_pair(results, sample_expected):
     params = resolve_run(results)
     conns = library_connections(results, params)
     ids = ["02_01", "02_02", "02_03"]
     counts = connection_counts(conns, ids)
-    assert counts.tolist() == [[0, 41, 0], [41, 0, 0], [0, 0, 0]]
+    expected = np.zeros((3, 3), dtype=np.int64)
+    for (a, b), rows in sample_expected.items():
+        expected[ids.index(a), ids.index(b)] = expected[ids.index(b), ids.index(a)] = len(rows)
+    assert counts.tolist() == expected.tolist() and expected.sum() > 0
     fig = library_figure(conns, ids, "sample")
     shown = _artist(fig, "counts").get_array()
-    assert np.array_equal(shown.filled(0), counts) and shown.mask.sum() == 7
+    assert np.array_equal(shown.filled(0), counts) and shown.mask.sum() == (counts == 0).sum()
     bars = [p for ax in fig.axes for p in ax.patches if p.get_gid() == "time_scales"]
-    assert sum(int(round(p.get_height())) for p in bars) == 41
+    assert sum(int(round(p.get_height())) for p in bars) == expected.sum() // 2
 
 
 def test_ratio_ticks_include_one_and_stay_apart():
@@ -82,7 +87,7 @@ def test_ratio_ticks_include_one_and_stay_apart():
         assert (gaps >= np.log(hi / lo) / 9 - 1e-12).all()
 
 
-def test_plot_errors_are_one_line(results, tmp_path, capsys):
+def test_plot_errors_are_one_line(results, tmp_path, cli):
     cases = (
         (["plot", "pair", "02_01", "nope", "--out", results], "unknown sequence 'nope'"),
         (["plot", "pair", "02_01", "02_01", "--out", results], "two different sequences"),
@@ -90,11 +95,11 @@ def test_plot_errors_are_one_line(results, tmp_path, capsys):
         (["plot", "library", "--out", results, "-o", tmp_path / "no" / "such" / "dir.png"], "No such file or directory"),
     )
     for argv, message in cases:
-        code, out, err = run_cli(capsys, *argv)
+        code, out, err = cli(*argv)
         assert code == 1 and out == "" and len(err.splitlines()) == 1 and message in err, err
 
 
-def test_notebook_is_stored_without_outputs_and_runs_end_to_end(tmp_path, monkeypatch):
+def test_notebook_is_stored_without_outputs_and_runs_end_to_end(tmp_path, monkeypatch, sample_expected):
     import nbformat
     from nbclient import NotebookClient
 
@@ -119,13 +124,40 @@ def test_notebook_is_stored_without_outputs_and_runs_end_to_end(tmp_path, monkey
     outputs = [o for c in stored.cells if c.cell_type == "code" for o in c.outputs]
     assert not [o for o in outputs if o.output_type == "error"]
     text = "".join(o.get("text", "") for o in outputs if o.output_type == "stream")
-    assert "connectable pairs: 1; connections: 41" in text
-    assert "query 02_01 (eps 0.25, l 60, delta 0.1): 1 connectable sequence(s), 41 maximal connection(s)" in text
-    assert "3 sequences with matching blocks, 2 joined, 2 connectable" in text
+    total = sum(len(rows) for rows in sample_expected.values())
+    assert f"connectable pairs: {len(sample_expected)}; connections: {total}" in text
+    with_01 = {pair: rows for pair, rows in sample_expected.items() if "02_01" in pair}
+    n_01 = sum(len(rows) for rows in with_01.values())
+    assert (f"query 02_01 (eps 0.25, l 60, delta 0.1): {len(with_01)} connectable sequence(s), "
+            f"{n_01} maximal connection(s)") in text
+    matched, connectable = online_take_expectation()
+    found = re.search(r"(\d+) sequences with matching blocks, (\d+) joined, (\d+) connectable", text)
+    assert found, text
+    shown_matched, shown_joined, shown_connectable = map(int, found.groups())
+    assert (shown_matched, shown_connectable) == (matched, connectable) and connectable > 0
+    assert connectable <= shown_joined <= matched
     tables = [o.data["text/plain"] for o in outputs if o.output_type == "execute_result"]
-    assert any("02_02" in t and "41" in t for t in tables)
+    assert any("02_02" in t and str(n_01) in t for t in tables)
     images = [o for o in outputs if o.output_type == "display_data" and "image/png" in o.data]
     assert len(images) == 2
+
+
+def online_take_expectation() -> tuple[int, int]:
+    """The notebook's online query by brute force: library sequences with a block pair within
+    ``eps + 2 delta`` of the recording's blocks, and library sequences the core connects it with."""
+    from wtsj_core import l_eps_join, resample_frames, summarize
+    from wtsj_core.blockwise import block_threshold
+    from wtsj_core.mocap import load_features as motion_features
+
+    subject = SAMPLE / "subjects" / "02"
+    piece = motion_features(subject / "02_02.amc")[60:260]
+    take = resample_frames(piece, np.linspace(0, len(piece) - 1, int(len(piece) * 1.2)))
+    library = {p.stem: motion_features(p) for p in sorted(subject.glob("*.amc"))}
+    refs = summarize(take, 0.1).refs
+    threshold = block_threshold(0.25, 0.1, 0.1)
+    matched = sum(bool(naive_close_pairs(refs, summarize(f, 0.1).refs, threshold)) for f in library.values())
+    connectable = sum(bool(l_eps_join(take, f, 0.25, 60)) for f in library.values())
+    return matched, connectable
 
 
 def test_bin_counts_sums_large_libraries_into_bins():

@@ -15,35 +15,25 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jobs.all_pairs import run_all_pairs
-from jobs.cli import main
-from jobs.online import BlockIndex, principal_axes
-from jobs.query import ROW_COLUMNS, connectable_sequences, load_features, read_table
-from wtsj_core import l_eps_join, summarize
+from jobs.pipeline.run import run_all_pairs
+from jobs.results import ROW_COLUMNS, load_features, read_table
+from jobs.serving.online import BlockIndex
+from jobs.serving.query import connectable_sequences
+from wtsj_core import l_eps_join, resample_frames, summarize
 from wtsj_core.blockwise import block_threshold
-from wtsj_core.matching import _matching_matrix_checked
+from wtsj_core.grid import fit_projection, sample_rows
 from wtsj_core.mocap import load_features as amc_features
 
-from .mocap_helpers import SAMPLE, SAMPLE_FRAMES, cmu_dir  # noqa: F401  (fixture)
+from .mocap_helpers import SAMPLE, SAMPLE_FRAMES
+from .naive import naive_close_pairs
 from .spark_helpers import job_config, library_features
 
-_RESULTS: dict = {}
 SAMPLE_IDS = sorted(SAMPLE_FRAMES)
 
 
-def sample_results(spark, tmp_path_factory) -> Path:
-    """The all-pairs job's results folder for the bundled sample (run once per test session)."""
-    if "out" not in _RESULTS:
-        out = tmp_path_factory.mktemp("sample_results") / "out"
-        summary = run_all_pairs(spark, job_config(SAMPLE, out))
-        assert summary.status == "done" and summary.connections == 41
-        _RESULTS["out"] = out
-    return _RESULTS["out"]
-
-
 @pytest.fixture(scope="module")
-def results(spark, tmp_path_factory) -> Path:
-    return sample_results(spark, tmp_path_factory)
+def results(sample_results) -> Path:
+    return sample_results
 
 
 @pytest.fixture(scope="module")
@@ -56,10 +46,9 @@ def index(results) -> BlockIndex:
     return BlockIndex.load(results)
 
 
-def run_cli(capsys, *argv) -> tuple[int, str, str]:
-    code = main([str(a) for a in argv])
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
+def connections_of(sample_expected, seq_id) -> int:
+    """Maximal connections of ``seq_id`` with any other sample sequence, by the core."""
+    return sum(len(rows) for pair, rows in sample_expected.items() if seq_id in pair)
 
 
 def expected_rows(query, library: dict, eps=0.25, l=60, exclude=()) -> list[tuple]:
@@ -82,23 +71,21 @@ def warped_slice(features, start, stop, factor, seed) -> np.ndarray:
     """A new 'recording': a slice of a sequence, resampled by ``factor`` and jittered."""
     piece = np.asarray(features[start:stop], dtype=np.float64)
     src = np.linspace(0, len(piece) - 1, int(round(len(piece) * factor)))
-    lo = np.floor(src).astype(int)
-    hi = np.minimum(lo + 1, len(piece) - 1)
-    w = (src - lo)[:, None]
     jitter = np.random.default_rng(seed).normal(0, 0.003, (len(src), piece.shape[1]))
-    return np.clip((1 - w) * piece[lo] + w * piece[hi] + jitter, 0, 1).astype(np.float32)
+    return np.clip(resample_frames(piece, src) + jitter, 0, 1).astype(np.float32)
 
 
 # -- queries of library sequences (Table II) -------------------------------------------------
 @pytest.mark.parametrize("seq_id", SAMPLE_IDS)
-def test_json_query_equals_the_core_joined_with_every_other_sequence(results, sample_features, capsys, seq_id):
-    code, out, err = run_cli(capsys, "query", seq_id, "--out", results, "--format", "json")
+def test_json_query_equals_the_core_joined_with_every_other_sequence(results, sample_features, sample_expected, cli,
+                                                                    seq_id):
+    code, out, err = cli("query", seq_id, "--out", results, "--format", "json")
     assert code == 0 and err == ""
     got = json.loads(out)
     assert all(list(r) == ROW_COLUMNS for r in got)
     expected = expected_rows(sample_features[seq_id], sample_features, exclude={seq_id})
     assert [tuple(r[c] for c in ROW_COLUMNS) for r in got] == expected
-    assert len(got) == {"02_01": 41, "02_02": 41, "02_03": 0}[seq_id]
+    assert len(got) == connections_of(sample_expected, seq_id)
 
 
 def test_time_scale_is_query_length_over_sequence_length_in_both_orientations(results):
@@ -115,52 +102,55 @@ def test_time_scale_is_query_length_over_sequence_length_in_both_orientations(re
     assert np.allclose(rows.time_scale.to_numpy(), 1 / stored, rtol=1e-12)
 
 
-def test_csv_and_table_formats_hold_the_same_rows(results, capsys):
-    _, as_json, _ = run_cli(capsys, "query", "02_02", "--out", results, "--format", "json")
-    code, as_csv, _ = run_cli(capsys, "query", "02_02", "--out", results, "--format", "csv")
+def test_csv_and_table_formats_hold_the_same_rows(results, sample_expected, cli):
+    _, as_json, _ = cli("query", "02_02", "--out", results, "--format", "json")
+    code, as_csv, _ = cli("query", "02_02", "--out", results, "--format", "csv")
     assert code == 0
     records = list(csv.DictReader(io.StringIO(as_csv)))
     assert list(records[0]) == ROW_COLUMNS
     parsed = [{k: (v if k == "seq" else float(v) if k == "time_scale" else int(v)) for k, v in r.items()} for r in records]
     assert parsed == json.loads(as_json)
 
-    code, text, _ = run_cli(capsys, "query", "02_02", "--out", results)
+    code, text, _ = cli("query", "02_02", "--out", results)
     lines = text.splitlines()
     assert code == 0
-    assert lines[0] == "query 02_02 (eps 0.25, l 60, delta 0.1): 1 connectable sequence(s), 41 maximal connection(s)"
+    n = connections_of(sample_expected, "02_02")
+    assert n > 0 and lines[0] == ("query 02_02 (eps 0.25, l 60, delta 0.1): 1 connectable sequence(s), "
+                                  f"{n} maximal connection(s)")
     assert lines[1].split() == ["subseq.", "in", "query", "subseq.", "in", "seq.", "sequence", "time", "scale", "score"]
     first = json.loads(as_json)[0]
     assert lines[2].split() == [
         f"[{first['query_start']:03d}:{first['query_end']:03d}]", f"[{first['seq_start']:03d}:{first['seq_end']:03d}]",
         "02_01", f"{first['time_scale']:.3f}", str(first["score"]),
     ]
-    assert len(lines) == 2 + 41
+    assert len(lines) == 2 + n
 
 
-def test_a_sequence_without_connections_gives_an_empty_answer(results, capsys):
-    code, out, _ = run_cli(capsys, "query", "02_03", "--out", results, "--format", "csv")
+def test_a_sequence_without_connections_gives_an_empty_answer(results, cli):
+    code, out, _ = cli("query", "02_03", "--out", results, "--format", "csv")
     assert code == 0 and out.strip() == ",".join(ROW_COLUMNS)
-    code, out, _ = run_cli(capsys, "query", "02_03", "--out", results)
+    code, out, _ = cli("query", "02_03", "--out", results)
     assert code == 0 and "0 connectable sequence(s), 0 maximal connection(s)" in out
 
 
 # -- parameter sets ----------------------------------------------------------------------------
-def test_parameters_default_to_the_latest_done_run_and_missing_sets_are_listed(spark, results, sample_features, tmp_path, capsys):
+def test_parameters_default_to_the_latest_done_run_and_missing_sets_are_listed(spark, results, sample_features,
+                                                                               sample_expected, tmp_path, cli):
     out = tmp_path / "two_runs"
     shutil.copytree(results, out)
     assert run_all_pairs(spark, job_config(SAMPLE, out, l=40)).status == "done"
 
     later = expected_rows(sample_features["02_01"], sample_features, l=40, exclude={"02_01"})
-    code, text, _ = run_cli(capsys, "query", "02_01", "--out", out, "--format", "json")
+    code, text, _ = cli("query", "02_01", "--out", out, "--format", "json")
     assert code == 0 and [tuple(r.values()) for r in json.loads(text)] == later
-    assert len(later) > 41
+    assert len(later) > connections_of(sample_expected, "02_01")
 
     earlier = expected_rows(sample_features["02_01"], sample_features, l=60, exclude={"02_01"})
     for flags in (["-l", "60"], ["--eps", "0.25", "-l", "60", "--delta", "0.1"]):
-        code, text, _ = run_cli(capsys, "query", "02_01", "--out", out, "--format", "json", *flags)
+        code, text, _ = cli("query", "02_01", "--out", out, "--format", "json", *flags)
         assert code == 0 and [tuple(r.values()) for r in json.loads(text)] == earlier
 
-    code, text, err = run_cli(capsys, "query", "02_01", "--out", out, "--eps", "0.3")
+    code, text, err = cli("query", "02_01", "--out", out, "--eps", "0.3")
     assert code == 1 and text == "" and len(err.splitlines()) == 1
     assert err.startswith("wtsj: no finished run with eps 0.3 in ")
     assert err.rstrip().endswith("parameter sets that exist: eps 0.25, l 40, delta 0.1; eps 0.25, l 60, delta 0.1")
@@ -170,51 +160,51 @@ def test_parameters_default_to_the_latest_done_run_and_missing_sets_are_listed(s
 
 
 # -- errors ------------------------------------------------------------------------------------
-def _one_line_failure(capsys, *argv) -> str:
-    code, out, err = run_cli(capsys, *argv)
+def _one_line_failure(cli, *argv) -> str:
+    code, out, err = cli(*argv)
     assert code == 1 and out == ""
     assert len(err.splitlines()) == 1 and err.startswith("wtsj: ") and "Traceback" not in err
     return err
 
 
-def test_unknown_sequence_and_missing_or_foreign_folders_fail_on_one_line(results, tmp_path, capsys):
-    err = _one_line_failure(capsys, "query", "02_99", "--out", results)
+def test_unknown_sequence_and_missing_or_foreign_folders_fail_on_one_line(results, tmp_path, cli):
+    err = _one_line_failure(cli, "query", "02_99", "--out", results)
     assert "unknown sequence '02_99'" in err and "did you mean" in err
-    err = _one_line_failure(capsys, "query", "02_01", "--out", tmp_path / "nowhere")
+    err = _one_line_failure(cli, "query", "02_01", "--out", tmp_path / "nowhere")
     assert "results folder not found" in err
     (tmp_path / "empty").mkdir()
-    err = _one_line_failure(capsys, "query", "02_01", "--out", tmp_path / "empty")
+    err = _one_line_failure(cli, "query", "02_01", "--out", tmp_path / "empty")
     assert "no runs table" in err
-    err = _one_line_failure(capsys, "query", "--npy", tmp_path / "missing.npy", "--out", results)
+    err = _one_line_failure(cli, "query", "--npy", tmp_path / "missing.npy", "--out", results)
     assert "no such file" in err
 
 
-def test_malformed_recordings_fail_on_one_line(results, tmp_path, capsys):
+def test_malformed_recordings_fail_on_one_line(results, tmp_path, cli):
     subject = tmp_path / "subjects" / "02"
     subject.mkdir(parents=True)
     shutil.copy(SAMPLE / "subjects" / "02" / "02.asf", subject / "02.asf")
     text = (SAMPLE / "subjects" / "02" / "02_03.amc").read_bytes()
     (subject / "02_77.amc").write_bytes(text[: len(text) // 2])  # truncated mid-frame
-    err = _one_line_failure(capsys, "query", "--amc", subject / "02_77.amc", "--out", results)
+    err = _one_line_failure(cli, "query", "--amc", subject / "02_77.amc", "--out", results)
     assert "02_77.amc:" in err
     np.save(tmp_path / "narrow.npy", np.zeros((100, 12), dtype=np.float32))
-    err = _one_line_failure(capsys, "query", "--npy", tmp_path / "narrow.npy", "--out", results)
+    err = _one_line_failure(cli, "query", "--npy", tmp_path / "narrow.npy", "--out", results)
     assert "12 features per frame" in err
     (tmp_path / "garbage.npy").write_bytes(b"not an array")
-    err = _one_line_failure(capsys, "query", "--npy", tmp_path / "garbage.npy", "--out", results)
+    err = _one_line_failure(cli, "query", "--npy", tmp_path / "garbage.npy", "--out", results)
     assert "garbage.npy: not a readable .npy array" in err
 
 
-def test_wrong_combinations_of_query_sources_are_usage_errors(results, capsys):
+def test_wrong_combinations_of_query_sources_are_usage_errors(results, cli):
     amc = SAMPLE / "subjects" / "02" / "02_01.amc"
     for argv in (["query", "--out", results], ["query", "02_01", "--amc", amc, "--out", results],
                  ["query", "02_01", "--asf", amc.with_name("02.asf"), "--out", results]):
-        code, out, err = run_cli(capsys, *argv)
+        code, out, err = cli(*argv)
         assert code == 2 and out == "" and len(err.splitlines()) == 1
 
 
 # -- online queries of new recordings --------------------------------------------------------
-def test_online_query_of_new_cmu_recordings_equals_joining_every_library_sequence(index, sample_features, cmu_dir):  # noqa: F811
+def test_online_query_of_new_cmu_recordings_equals_joining_every_library_sequence(index, sample_features, cmu_dir):
     connected = 0
     for seq_id, path in sorted((p.stem, p) for p in cmu_dir.rglob("*.amc")):
         if seq_id in sample_features:
@@ -237,19 +227,19 @@ def test_online_query_of_a_library_sequence_is_its_table_query_plus_itself(index
         assert as_tuples(rows[rows.seq != seq_id]) == as_tuples(table)
 
 
-def test_cli_online_query_with_amc_asf_and_npy_files(results, index, sample_features, cmu_dir, tmp_path, capsys):  # noqa: F811
+def test_cli_online_query_with_amc_asf_and_npy_files(results, index, sample_features, cmu_dir, tmp_path, cli):
     amc = cmu_dir / "subjects" / "01" / "01_07.amc"
-    code, out, _ = run_cli(capsys, "query", "--amc", amc, "--out", results, "--format", "json")
+    code, out, _ = cli("query", "--amc", amc, "--out", results, "--format", "json")
     assert code == 0
     expected = expected_rows(amc_features(amc), sample_features)
     assert [tuple(r.values()) for r in json.loads(out)] == expected and expected
-    code, again, _ = run_cli(capsys, "query", "--amc", amc, "--asf", amc.with_name("01.asf"), "--out", results,
+    code, again, _ = cli("query", "--amc", amc, "--asf", amc.with_name("01.asf"), "--out", results,
                              "--format", "json")
     assert code == 0 and again == out
 
     recording = warped_slice(sample_features["02_02"], 60, 300, 1.15, seed=4)
     np.save(tmp_path / "take_7.npy", recording)
-    code, out, _ = run_cli(capsys, "query", "--npy", tmp_path / "take_7.npy", "--out", results)
+    code, out, _ = cli("query", "--npy", tmp_path / "take_7.npy", "--out", results)
     lines = out.splitlines()
     expected = expected_rows(recording, sample_features)
     assert code == 0 and {r[0] for r in expected} == {"02_01", "02_02"}
@@ -258,14 +248,14 @@ def test_cli_online_query_with_amc_asf_and_npy_files(results, index, sample_feat
     assert len(lines) == 2 + len(expected)
 
 
-def test_grid_lookup_finds_exactly_the_block_pairs_within_the_threshold(index, sample_features, cmu_dir):  # noqa: F811
+def test_grid_lookup_finds_exactly_the_block_pairs_within_the_threshold(index, sample_features, cmu_dir):
     threshold = block_threshold(0.25, 0.1, 0.1)
     library_refs = index._refs  # grid order: the rows lookup() returns
     for query in (amc_features(cmu_dir / "subjects" / "01" / "01_02.amc"), sample_features["02_03"]):
         summary = summarize(query, 0.1)
         q, lib = index.lookup(summary)
-        brute = np.argwhere(_matching_matrix_checked(summary.refs, library_refs, threshold))
-        assert sorted(zip(q.tolist(), lib.tolist())) == sorted(map(tuple, brute.tolist()))
+        brute = naive_close_pairs(summary.refs, library_refs, threshold)
+        assert sorted(zip(q.tolist(), lib.tolist())) == sorted(brute)
         assert len(brute) > 0
 
 
@@ -286,14 +276,13 @@ def test_lookup_keeps_pairs_at_the_threshold_exactly():
     assert summary.n_blocks == len(query) and index.n_blocks == len(frames)
     q, lib = index.lookup(summary)
     found = set(zip(q.tolist(), lib.tolist()))
-    brute = np.argwhere(_matching_matrix_checked(summary.refs, index._refs, threshold))
-    assert found == set(map(tuple, brute.tolist()))
+    assert found == set(naive_close_pairs(summary.refs, index._refs, threshold))
     row_of_frame = {tuple(r): k for k, r in enumerate(index._refs.tolist())}
     own = [(i, row_of_frame[tuple(f)]) in found for i, f in enumerate(frames.tolist())]
     assert own == inside.tolist()
 
 
-def test_online_index_on_the_shared_cmu_library_prunes_and_stays_exact(cmu_dir):  # noqa: F811
+def test_online_index_on_the_shared_cmu_library_prunes_and_stays_exact(cmu_dir):
     library = library_features(cmu_dir)
     index = BlockIndex.from_features(library, 0.25, 60, 0.1, dims=2)
     axes = index.projection
@@ -311,10 +300,14 @@ def test_online_index_on_the_shared_cmu_library_prunes_and_stays_exact(cmu_dir):
     assert pruned >= 2
 
 
-def test_principal_axes_are_orthonormal_for_any_sample_size():
+def test_grid_projection_is_orthonormal_for_any_sample_size():
     rng = np.random.default_rng(0)
-    for n in (0, 1, 5, 40000):
-        axes = principal_axes(rng.normal(size=(n, 30)) * np.linspace(1, 3, 30), 3, seed=1)
+    for n in (1, 2, 5, 40000):
+        sample = sample_rows(rng.normal(size=(n, 30)) * np.linspace(1, 3, 30), seed=1)
+        assert len(sample) == min(n, 20000)
+        axes = fit_projection(sample, 3, seed=1)
         assert axes.shape == (3, 30) and np.allclose(axes @ axes.T, np.eye(3), atol=1e-10)
     stretched = rng.normal(size=(500, 30)) * np.r_[10.0, np.ones(29)]
-    assert abs(principal_axes(stretched, 1)[0, 0]) > 0.99
+    assert abs(fit_projection(stretched, 1)[0, 0]) > 0.99
+    with pytest.raises(ValueError, match="non-empty"):
+        fit_projection(np.zeros((0, 30)), 2)

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from jobs.all_pairs import run_all_pairs
+from jobs.pipeline.run import run_all_pairs
 
-from .mocap_helpers import SAMPLE, cmu_dir  # noqa: F401  (fixture)
+from .mocap_helpers import SAMPLE
 from .spark_helpers import (
     delta_versions, expected_connections, job_config, job_connections, library_features,
     write_walk_library,
@@ -23,7 +23,7 @@ from .spark_helpers import (
 REPO = Path(__file__).resolve().parents[1]
 
 
-def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_dir, tmp_path):  # noqa: F811
+def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_dir, tmp_path):
     summary = run_all_pairs(spark, job_config(cmu_dir, tmp_path / "out"))
     got = job_connections(spark, tmp_path / "out")
     expected = expected_connections(library_features(cmu_dir), 0.25, 60)
@@ -100,10 +100,9 @@ def test_a_killed_run_leaves_no_duplicates_or_half_written_rows(spark, tmp_path)
     lib = write_walk_library(tmp_path / "lib", 4, seed=3)
     out = tmp_path / "out"
     marker = tmp_path / "paused"
-    env = dict(os.environ, WTSJ_FAULT_PAUSE="after-connections", WTSJ_FAULT_MARKER=str(marker))
-    cmd = [sys.executable, "-m", "jobs.cli", "all-pairs", "--library", str(lib), "--out", str(out),
-           "--master", "local[1]", "--partitions", "2"]
-    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    cmd = [sys.executable, "-m", "tests.fault_runner", "--point", "after-connections", "--marker", str(marker),
+           "--library", str(lib), "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:
         deadline = time.monotonic() + 300

@@ -1,29 +1,25 @@
-"""jobs.synthetic: the synthetic library generator (files, ranges, determinism, planted truth)."""
+"""benchmarks.synthetic: the synthetic library generator (files, ranges, determinism, planted truth)."""
 from __future__ import annotations
 
 import itertools
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from jobs.ingest import library_files, read_feature_file
-from jobs.synthetic import CubeSymmetry, PLANTED_COLUMNS, load_sources, main, make_library, measure_library, read_library
+from benchmarks.synthetic import CubeSymmetry, PLANTED_COLUMNS, load_sources, main, make_library, measure_library, read_library
+from jobs.pipeline.ingest import library_files
 from wtsj_core import l_eps_join
+from wtsj_core.feature_file import read_feature_file
 
-CMU = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "cmu"
 N, MIN_LEN, MAX_LEN = 10, 450, 800
 EPS, L, DELTA = 0.25, 60, 0.1
 
 
 @pytest.fixture(scope="module")
-def sources():
+def sources(subject02):
     """Subject 02 of the shared CMU library: 10 trials, 14,815 frames (few frames: much reuse)."""
-    folder = CMU / "subjects" / "02"
-    if not folder.is_dir():
-        raise FileNotFoundError(f"shared CMU data missing: {folder} (tests need /work/shared/data/cmu)")
-    src = load_sources(folder)
+    src = load_sources(subject02)
     assert len(src) == 10
     return src
 
@@ -173,8 +169,8 @@ def test_bad_arguments(sources, tmp_path):
         make_library({"x": np.zeros((10, 3))}, 2, tmp_path)
 
 
-def test_cli(tmp_path, capsys):
-    status = main(["--source", str(CMU / "subjects" / "02"), "--n", "4", "--out", str(tmp_path),
+def test_cli(tmp_path, capsys, subject02):
+    status = main(["--source", str(subject02), "--n", "4", "--out", str(tmp_path),
                    "--min-len", "450", "--max-len", "600", "--sample", "3", "--seed", "3"])
     printed = capsys.readouterr().out
     assert status == 0

@@ -2,13 +2,15 @@
 
 Public API: :func:`join_matrix`, :func:`l_eps_join`, :class:`Connection`, plus the building blocks
 :func:`matching_matrix`, :func:`candidate_regions`, :func:`maximal_connections`, block
-summaries (:func:`summarize`) and :func:`join_sequences` (connections plus :class:`JoinStats`).
+summaries (:func:`summarize`) and :func:`join_sequences` (connections plus :class:`JoinStats`), its unchecked engine
+:func:`join_trusted`, :func:`score_and_time_scale` and :func:`resample_frames`.
 """
-from .connection import Connection
+from .connection import Connection, score_and_time_scale
 from .filtering import candidate_regions
-from .join import join_matrix, join_sequences, l_eps_join
+from .join import join_matrix, join_sequences, join_trusted, l_eps_join
 from .matching import matching_matrix
 from .maximal import maximal_connections
+from .resample import resample_frames
 from .stats import JoinStats
 from .summary import Summary, summarize
 
@@ -19,8 +21,11 @@ __all__ = [
     "Summary",
     "join_matrix",
     "join_sequences",
+    "join_trusted",
     "l_eps_join",
     "matching_matrix",
     "maximal_connections",
+    "resample_frames",
+    "score_and_time_scale",
     "summarize",
 ]

@@ -12,7 +12,7 @@ import numba
 import numpy as np
 
 from .filtering import _candidate_regions, _sorted_regions
-from .matching import _matching_matrix_checked, _squared_distance
+from .matching import _squared_distance, matching_matrix_trusted
 from .summary import Summary
 
 # Floating-point slack on the block test: pruning may only ever skip pairs that cannot match.
@@ -39,7 +39,7 @@ def block_threshold(eps: float, delta_p: float, delta_q: float) -> float:
 
 def block_matching_matrix(sP: Summary, sQ: Summary, eps: float) -> np.ndarray:
     """Return the ``(blocks of P, blocks of Q)`` uint8 matrix of block pairs that may match."""
-    return _matching_matrix_checked(sP.refs, sQ.refs, block_threshold(eps, sP.delta, sQ.delta))
+    return matching_matrix_trusted(sP.refs, sQ.refs, block_threshold(eps, sP.delta, sQ.delta))
 
 
 def block_regions(B: np.ndarray, sP: Summary, sQ: Summary, l: int, use_filter: bool = True) -> np.ndarray:

@@ -26,12 +26,12 @@ class Connection:
     @property
     def score(self) -> int:
         """Matching score: the shorter of the two subsequence lengths."""
-        return min(self.p_end - self.p_start + 1, self.q_end - self.q_start + 1)
+        return int(score_and_time_scale(self.p_start, self.p_end, self.q_start, self.q_end)[0])
 
     @property
     def time_scale(self) -> float:
         """Length of the Q subsequence divided by the length of the P subsequence."""
-        return (self.q_end - self.q_start + 1) / (self.p_end - self.p_start + 1)
+        return float(score_and_time_scale(self.p_start, self.p_end, self.q_start, self.q_end)[1])
 
     def dominates(self, other: "Connection") -> bool:
         """Return True if both intervals of ``self`` contain those of ``other``."""
@@ -41,6 +41,25 @@ class Connection:
             and self.q_start <= other.q_start
             and self.q_end >= other.q_end
         )
+
+
+def score_and_time_scale(p_start, p_end, q_start, q_end):
+    """Score and time scale of connections given by their inclusive intervals.
+
+    Parameters
+    ----------
+    p_start, p_end, q_start, q_end : int or array_like of int
+        First and last frame of each connection in P (rows) and in Q (columns), 0-based inclusive.
+
+    Returns
+    -------
+    tuple
+        ``(score, time_scale)``: ``min(p_len, q_len)`` as int64 and ``q_len / p_len`` as float64
+        (numpy scalars for scalar input, arrays for array input).
+    """
+    p_len = np.asarray(p_end, dtype=np.int64) - np.asarray(p_start, dtype=np.int64) + 1
+    q_len = np.asarray(q_end, dtype=np.int64) - np.asarray(q_start, dtype=np.int64) + 1
+    return np.minimum(p_len, q_len), q_len / p_len
 
 
 def connections_from_array(rows: np.ndarray) -> list[Connection]:

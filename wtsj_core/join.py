@@ -14,12 +14,12 @@ from .blockwise import block_matching_matrix, block_regions, region_matrix
 from .connection import Connection, connections_from_array
 from .filtering import _candidate_regions, _sorted_regions, whole_matrix_region
 from .flooding import _flood_region
-from .matching import _matching_matrix_checked
+from .matching import matching_matrix_trusted
 from .maximal import maximal_connections
 from .skywave import _skywave_region
 from .stats import JoinStats
-from .summary import Summary, _check_delta, check_summary, summarize
-from .validation import check_eps, check_l, check_matrix, check_pair
+from .summary import Summary, check_summary, summarize
+from .validation import check_delta, check_eps, check_l, check_matrix, check_pair
 
 METHODS = {"flood": _flood_region, "skywave": _skywave_region}
 _EMPTY = np.empty((0, 4), dtype=np.int64)
@@ -128,7 +128,7 @@ def join_matrix(M, l, *, method: str = "flood", use_filter: bool = True) -> list
 
 def _resolve_summaries(P, Q, delta, summaries):
     if summaries is None:
-        delta = _check_delta(delta)
+        delta = check_delta(delta)
         return summarize(P, delta), summarize(Q, delta)
     try:
         sP, sQ = summaries
@@ -136,7 +136,7 @@ def _resolve_summaries(P, Q, delta, summaries):
         raise ValueError("summaries must be a pair (summary of P, summary of Q)") from None
     check_summary(sP, P, "P")
     check_summary(sQ, Q, "Q")
-    if delta is not None and (_check_delta(delta) != sP.delta or delta != sQ.delta):
+    if delta is not None and (check_delta(delta) != sP.delta or delta != sQ.delta):
         raise ValueError(f"delta {delta} differs from the summaries' ({sP.delta}, {sQ.delta})")
     return sP, sQ
 
@@ -161,20 +161,61 @@ def join_sequences(
     eps = check_eps(eps)
     l = check_l(l)
     _check_method(method)
-    blockwise = delta is not None or summaries is not None
-    if blockwise:
-        sP, sQ = _resolve_summaries(P, Q, delta, summaries)
+    if delta is None and summaries is None:
+        return _join_pairwise(P, Q, eps, l, method, use_filter)
+    sP, sQ = _resolve_summaries(P, Q, delta, summaries)
+    return join_trusted(P, Q, sP, sQ, eps, l, method=method, use_filter=use_filter)
+
+
+def _join_pairwise(P, Q, eps, l, method, use_filter) -> tuple[np.ndarray, JoinStats]:
     stats = JoinStats(len(P), len(Q))
     if l > len(P) or l > len(Q):
         return _EMPTY.copy(), stats
-    if not blockwise:
-        t0 = perf_counter()
-        M = _matching_matrix_checked(P, Q, eps)
-        stats.seconds["matrix"] += perf_counter() - t0
-        stats.distances_computed = len(P) * len(Q)
-        rows = _join_frames(M, l, method, use_filter, stats)
-    else:
-        rows = _join_blockwise(P, Q, sP, sQ, eps, l, method, use_filter, stats)
+    t0 = perf_counter()
+    M = matching_matrix_trusted(P, Q, eps)
+    stats.seconds["matrix"] += perf_counter() - t0
+    stats.distances_computed = len(P) * len(Q)
+    return _finish(_join_frames(M, l, method, use_filter, stats), stats)
+
+
+def join_trusted(
+    P: np.ndarray, Q: np.ndarray, sP: Summary, sQ: Summary, eps: float, l: int, *,
+    method: str = "flood", use_filter: bool = True,
+) -> tuple[np.ndarray, JoinStats]:
+    """Join two checked sequences block-wise with their summaries; nothing is re-checked.
+
+    The engine of :func:`join_sequences` for callers that validate each sequence once and join it
+    many times (the Spark join stage, the online index): it skips the per-call checks of both
+    sequences and both summaries.
+
+    Parameters
+    ----------
+    P, Q : numpy.ndarray
+        ``(m, d)`` and ``(n, d)`` C-contiguous float64 finite frames (as from
+        :func:`wtsj_core.validation.check_sequence`).
+    sP, sQ : Summary
+        ``summarize(P, delta_p)`` and ``summarize(Q, delta_q)``.
+    eps : float
+        Matching threshold, ``>= 0``.
+    l : int
+        Minimum score, ``>= 1``.
+    method : {"flood", "skywave"}
+        Refinement algorithm.
+    use_filter : bool
+        Run the filtering steps (default True).
+
+    Returns
+    -------
+    tuple
+        ``(rows, stats)`` exactly as :func:`join_sequences` returns for these inputs.
+    """
+    stats = JoinStats(len(P), len(Q))
+    if l > len(P) or l > len(Q):
+        return _EMPTY.copy(), stats
+    return _finish(_join_blockwise(P, Q, sP, sQ, eps, l, method, use_filter, stats), stats)
+
+
+def _finish(rows: np.ndarray, stats: JoinStats) -> tuple[np.ndarray, JoinStats]:
     rows = rows[np.lexsort((rows[:, 3], rows[:, 1], rows[:, 2], rows[:, 0]))]
     stats.connections = len(rows)
     return rows, stats

@@ -17,13 +17,15 @@ from .validation import check_eps, check_pair
 # an underflow term; the band is 4x that, so every entry outside it is decided right by BLAS. Values
 # too large for float32 products use float64 BLAS; a non-finite product is always re-checked.
 _ROW_CHUNK = 512
-_FLOAT32_SAFE_MAGNITUDE = 1e15
+# Largest |value| whose float32 products cannot overflow in a 30-dim dot product (also used by
+# the online index's float32 prefilter).
+FLOAT32_SAFE_MAGNITUDE = 1e15
 
 
 def _product_precision(P: np.ndarray, Q: np.ndarray):
     """Return (dtype, relative band, absolute band) for the BLAS product of P and Q."""
     dim = P.shape[1]
-    if max(np.abs(P).max(), np.abs(Q).max()) <= _FLOAT32_SAFE_MAGNITUDE:
+    if max(np.abs(P).max(), np.abs(Q).max()) <= FLOAT32_SAFE_MAGNITUDE:
         return np.float32, 4.0 * (dim + 4) * 2.0**-24, 4.0 * (dim + 4) * 2.0**-126
     return np.float64, 4.0 * (dim + 4) * 2.0**-53, 4.0 * (dim + 4) * 2.0**-1000
 
@@ -80,10 +82,29 @@ def matching_matrix(P, Q, eps) -> np.ndarray:
     """
     P, Q = check_pair(P, Q)
     eps = check_eps(eps)
-    return _matching_matrix_checked(P, Q, eps)
+    return matching_matrix_trusted(P, Q, eps)
 
 
-def _matching_matrix_checked(P: np.ndarray, Q: np.ndarray, eps: float) -> np.ndarray:
+def matching_matrix_trusted(P: np.ndarray, Q: np.ndarray, eps: float) -> np.ndarray:
+    """Compute the epsilon-matching matrix of inputs that are already checked (no checks here).
+
+    The kernel behind :func:`matching_matrix`, for callers that validated their inputs once and
+    join them many times (the Spark join stage, the grid join, the online index).
+
+    Parameters
+    ----------
+    P : numpy.ndarray
+        ``(m, d)`` C-contiguous float64 frames, all finite, ``m >= 1``.
+    Q : numpy.ndarray
+        ``(n, d)`` C-contiguous float64 frames, all finite, ``n >= 1``, same ``d``.
+    eps : float
+        Matching threshold, finite and ``>= 0``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(m, n)`` uint8 array of 0/1, exactly as :func:`matching_matrix`.
+    """
     m, n = P.shape[0], Q.shape[0]
     out = np.empty((m, n), dtype=np.uint8)
     p_norms = np.einsum("ij,ij->i", P, P)

@@ -7,7 +7,7 @@ import numba
 import numpy as np
 
 from .matching import _squared_distance
-from .validation import check_sequence
+from .validation import check_delta, check_sequence
 
 
 @numba.njit(cache=True)
@@ -135,15 +135,6 @@ class Summary:
         return check_summary(summary, P, "P")
 
 
-def _check_delta(delta) -> float:
-    if isinstance(delta, bool) or not isinstance(delta, (int, float, np.floating, np.integer)):
-        raise ValueError(f"delta must be a number > 0, got {delta!r}")
-    delta = float(delta)
-    if not np.isfinite(delta) or delta <= 0:
-        raise ValueError(f"delta must be finite and > 0, got {delta}")
-    return delta
-
-
 def summarize(P, delta) -> Summary:
     """Summarize a sequence into blocks whose frames lie within ``delta`` of a reference frame.
 
@@ -160,7 +151,7 @@ def summarize(P, delta) -> Summary:
         Blocks tiling ``P`` in order, computed as in the paper's Alg. 5.
     """
     P = check_sequence(P, "P")
-    delta = _check_delta(delta)
+    delta = check_delta(delta)
     start, end, ref_index = _summarize(P, delta * delta)
     return Summary(start, end, ref_index, P[ref_index].copy(), delta, len(P))
 
@@ -184,7 +175,7 @@ def check_summary(summary: Summary, P: np.ndarray, name: str) -> Summary:
     """
     if not isinstance(summary, Summary):
         raise ValueError(f"summary of {name} must be a Summary, got {type(summary).__name__}")
-    _check_delta(summary.delta)
+    check_delta(summary.delta)
     if summary.n_frames != len(P):
         raise ValueError(f"summary of {name} is for {summary.n_frames} frames, {name} has {len(P)}")
     s, e, r = summary.start, summary.end, summary.ref_index

@@ -88,6 +88,16 @@ def check_l(l) -> int:
     return int(l)
 
 
+def check_delta(delta) -> float:
+    """Return the block radius ``delta`` as a float after checking it is a finite number > 0."""
+    if isinstance(delta, bool) or not isinstance(delta, numbers.Real):
+        raise ValueError(f"delta must be a number > 0, got {delta!r}")
+    delta = float(delta)
+    if not np.isfinite(delta) or delta <= 0:
+        raise ValueError(f"delta must be finite and > 0, got {delta}")
+    return delta
+
+
 def check_matrix(M) -> np.ndarray:
     """Validate an epsilon-matching matrix and return it as C-contiguous uint8 (0/1).
 

@@ -11,13 +11,13 @@ from .asf import read_asf
 from .body import BODY_POINTS, body_unit
 from .bvh import read_bvh
 from .errors import MocapParseError
-from .features import FEATURE_NAMES, FEATURES, Feature, geometric_features, raw_features
+from .features import FEATURE_DIM, FEATURE_NAMES, FEATURES, Feature, geometric_features, raw_features
 from .library import find_skeleton, iter_library, load_features, load_motion
 from .motion import Motion
 from .skeleton import Bone, Root, Skeleton, Units
 
 __all__ = [
-    "BODY_POINTS", "Bone", "CMU_FRAME_RATE", "FEATURES", "FEATURE_NAMES", "Feature",
+    "BODY_POINTS", "Bone", "CMU_FRAME_RATE", "FEATURES", "FEATURE_DIM", "FEATURE_NAMES", "Feature",
     "MocapParseError", "Motion", "Root", "Skeleton", "Units", "body_unit", "find_skeleton",
     "geometric_features", "iter_library", "load_features", "load_motion", "raw_features",
     "read_amc", "read_asf", "read_bvh",

@@ -114,6 +114,7 @@ FEATURES: tuple[Feature, ...] = (
 )
 
 FEATURE_NAMES: tuple[str, ...] = tuple(feature.name for feature in FEATURES)
+FEATURE_DIM: int = len(FEATURE_NAMES)  # features per frame of every library sequence
 
 
 def _unit_vectors(vectors: np.ndarray) -> np.ndarray:

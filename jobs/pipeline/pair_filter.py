@@ -12,7 +12,7 @@ def filter_pairs(block_pairs_df, l: int):
     Parameters
     ----------
     block_pairs_df : pyspark.sql.DataFrame
-        ``block_pairs`` rows from :func:`jobs.grid_join.grid_block_pairs`.
+        ``block_pairs`` rows from :func:`jobs.pipeline.grid_join.grid_block_pairs`.
     l : int
         Minimum score in frames.
 

@@ -1,14 +1,15 @@
 """Online query: join a new recording with a library through an in-memory index of block references.
 
 :class:`BlockIndex` holds the library's features, block summaries and the job's grid (the run's
-stored projection, cells of side :func:`jobs.grid_join.cell_side`). A query
+stored projection, cells of side :func:`wtsj_core.grid.cell_side`, the grid the Spark join used). A
+query
 
 1. summarizes the recording with the run's delta (:func:`wtsj_core.summarize`);
 2. looks its block references up in the grid: a query block meets the library blocks of its 3^k
    neighbour cells (Chebyshev distance <= 1 between cell keys). The library's references are
    stored sorted by cell, so each row of cells (equal first k-1 coordinates) is one contiguous
    slice, streamed once per query in cache-sized chunks; a conservative float32 prefilter, then
-   the exact 30-dim test (``_matching_matrix_checked`` with
+   the exact 30-dim test (:func:`wtsj_core.matching.matching_matrix_trusted` with
    :func:`wtsj_core.blockwise.block_threshold`) keep the block pairs that may hold matching
    frames. Projections never increase distances, so no such pair is missed;
 3. keeps the library sequences whose matched blocks pass the block-level filter
@@ -21,7 +22,7 @@ or 3 has a block matrix on which the join's own block filter finds no region.
 Typical use::
 
     index = BlockIndex.load("out")                  # parameters of the latest finished run
-    rows = index.query(load_features("new.amc"))    # DataFrame, columns jobs.query.ROW_COLUMNS
+    rows = index.query(load_features("new.amc"))    # DataFrame, columns jobs.results.ROW_COLUMNS
 """
 from __future__ import annotations
 
@@ -33,18 +34,17 @@ import numba
 import numpy as np
 import pandas as pd
 
-from jobs.grid_join import cell_keys, cell_side
-from jobs.query import ROW_COLUMNS, QueryError, RunParams, finish_rows
+from jobs.results import (ROW_COLUMNS, QueryError, RunParams, finish_rows, library_ids, load_features,
+                          read_table, resolve_run)
 from wtsj_core import Summary, join_sequences, summarize
 from wtsj_core.blockwise import block_threshold, matched_blocks_may_connect
-from wtsj_core.matching import _matching_matrix_checked
+from wtsj_core.grid import cell_keys, cell_side, fit_projection, sample_rows
+from wtsj_core.matching import FLOAT32_SAFE_MAGNITUDE, matching_matrix_trusted
 from wtsj_core.validation import check_sequence
 
-_PROJECTION_SAMPLE = 20000
 # The float32 prefilter keeps every pair within the threshold: its band is 64x the error bound of
 # |p|^2 + |q|^2 - 2 p.q in float32 (the exact test of wtsj_core.matching decides what is kept).
 _PREFILTER_BAND = 64.0 * 2.0**-24
-_FLOAT32_SAFE_MAGNITUDE = 1e15
 _CHUNK = 8192  # library rows per prefilter product (keeps it in cache)
 
 
@@ -126,15 +126,13 @@ class BlockIndex:
         out : str or Path
             Results folder written by the all-pairs job.
         eps, l, delta : optional
-            Parameter set (default: the latest finished run's, see :func:`jobs.query.resolve_run`).
+            Parameter set (default: the latest finished run's, see :func:`jobs.results.resolve_run`).
 
         Returns
         -------
         BlockIndex
             Over the sequences joined under these parameters.
         """
-        from jobs.query import library_ids, load_features, read_table, resolve_run
-
         params = resolve_run(out, eps, l, delta)
         if params.projection is None:
             raise QueryError(f"run {params.run_id} in {out} stored no grid projection")
@@ -157,7 +155,8 @@ class BlockIndex:
         eps, l, delta, method
             Join parameters.
         dims : int
-            Grid dimensions k; the projection is the references' k leading principal axes.
+            Grid dimensions k; the projection is the references' k leading principal axes
+            (:func:`wtsj_core.grid.fit_projection`, as in the Spark job).
         seed : int
             Seed of the reference sample the axes are fitted on.
 
@@ -167,7 +166,7 @@ class BlockIndex:
         """
         summaries = {s: summarize(f, delta) for s, f in features.items()}
         refs = np.concatenate([summaries[s].refs for s in sorted(summaries)])
-        axes = principal_axes(refs, dims, seed)
+        axes = fit_projection(sample_rows(refs, seed), dims, seed)
         params = RunParams("in-memory", ("in-memory",), float(eps), int(l), float(delta), method, axes)
         return cls(features, summaries, axes, params)
 
@@ -185,7 +184,7 @@ class BlockIndex:
         self._seq_of, self._blk, self._len = seq_of[sort], blk[sort], lengths[sort]
         self._refs32 = np.ascontiguousarray(self._refs, dtype=np.float32)
         self._norms = np.einsum("ij,ij->i", self._refs, self._refs)
-        self._prefilter = bool(len(self._refs) == 0 or np.abs(self._refs).max() <= _FLOAT32_SAFE_MAGNITUDE)
+        self._prefilter = bool(len(self._refs) == 0 or np.abs(self._refs).max() <= FLOAT32_SAFE_MAGNITUDE)
         # Cells sorted lexicographically: the blocks sharing the first k-1 cell coordinates (a "row"
         # of cells) are contiguous; a query block meets the rows within 1 of its own, and inside a
         # row the cells within 1 of its last coordinate.
@@ -230,7 +229,7 @@ class BlockIndex:
         q_last = np.ascontiguousarray(keys[:, -1])
         q32 = np.ascontiguousarray(summary.refs, dtype=np.float32)
         q_norms = np.einsum("ij,ij->i", summary.refs, summary.refs)
-        exact_only = not (self._prefilter and np.abs(summary.refs).max() <= _FLOAT32_SAFE_MAGNITUDE)
+        exact_only = not (self._prefilter and np.abs(summary.refs).max() <= FLOAT32_SAFE_MAGNITUDE)
         limit2 = self.threshold * self.threshold
         band = _PREFILTER_BAND * (self.dim + 4)
         found_q, found_lib = [], []
@@ -254,7 +253,7 @@ class BlockIndex:
                     continue
                 q_cand, q_pos = np.unique(near[qj], return_inverse=True)
                 lib_cand, lib_pos = np.unique(li + a, return_inverse=True)
-                M = _matching_matrix_checked(summary.refs[q_cand], self._refs[lib_cand], self.threshold)
+                M = matching_matrix_trusted(summary.refs[q_cand], self._refs[lib_cand], self.threshold)
                 keep = M[q_pos, lib_pos].astype(bool)  # the exact test decides every candidate pair
                 found_q.append(q_cand[q_pos[keep]])
                 found_lib.append(lib_cand[lib_pos[keep]])
@@ -311,7 +310,7 @@ class BlockIndex:
         Returns
         -------
         tuple
-            ``(rows, stats)``: rows with columns :data:`jobs.query.ROW_COLUMNS` (the recording is
+            ``(rows, stats)``: rows with columns :data:`jobs.results.ROW_COLUMNS` (the recording is
             the query: ``time_scale = query length / sequence length``), and a :class:`QueryStats`.
         """
         P = check_sequence(features, "query")
@@ -349,14 +348,12 @@ class BlockIndex:
         Returns
         -------
         pandas.DataFrame
-            Columns :data:`jobs.query.ROW_COLUMNS`, sorted by sequence, then query position.
+            Columns :data:`jobs.results.ROW_COLUMNS`, sorted by sequence, then query position.
         """
         return self.query_with_stats(features)[0]
 
 
 def _read_summaries(out, features: dict, delta: float) -> dict:
-    from jobs.query import read_table
-
     blocks = read_table(out, "blocks", columns=["seq_id", "block_idx", "start", "end", "ref_index"],
                         filters=[("delta", "=", delta), ("seq_id", "in", sorted(features))])
     blocks = blocks.drop_duplicates(["seq_id", "block_idx"]).sort_values(["seq_id", "block_idx"], kind="stable")
@@ -373,35 +370,6 @@ def _read_summaries(out, features: dict, delta: float) -> dict:
     if missing:
         raise QueryError(f"{out}: blocks table lacks sequences {missing[:3]} for delta {delta:g}")
     return summaries
-
-
-def principal_axes(refs: np.ndarray, dims: int, seed: int = 0) -> np.ndarray:
-    """Return ``dims`` orthonormal rows: the leading principal axes of (a sample of) ``refs``.
-
-    Parameters
-    ----------
-    refs : numpy.ndarray
-        ``(n, d)`` block references.
-    dims : int
-        Number of axes k (at most d).
-    seed : int
-        Sampling seed (at most 20,000 references are used).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(k, d)`` float64; random orthonormal axes if fewer than two references are given.
-    """
-    refs = np.asarray(refs, dtype=np.float64)
-    d = refs.shape[1]
-    rng = np.random.default_rng(seed)
-    basis = np.linalg.qr(rng.normal(size=(d, d)))[0].T
-    if len(refs) > 1:
-        sample = refs[rng.choice(len(refs), min(len(refs), _PROJECTION_SAMPLE), replace=False)]
-        centred = sample - sample.mean(axis=0)
-        _, vectors = np.linalg.eigh(centred.T @ centred)  # (d, d): cheap for any sample size
-        basis = vectors[:, ::-1].T
-    return np.ascontiguousarray(basis[: min(dims, d)])
 
 
 def read_query_features(path, asf=None, npy: bool = False) -> np.ndarray:
@@ -432,7 +400,7 @@ def read_query_features(path, asf=None, npy: bool = False) -> np.ndarray:
     if not path.is_file():
         raise FileNotFoundError(f"no such file: {path}")
     if npy:
-        from jobs.ingest import read_feature_file
+        from wtsj_core.feature_file import read_feature_file
 
         return read_feature_file(path)
     from wtsj_core.mocap import load_features

@@ -1,29 +1,23 @@
-"""Querying a results folder without Spark: runs, sequences, and a sequence's connectable sequences.
+"""Reading a results folder without Spark: tables, finished runs, sequences, connection rows.
 
 Every read goes through the Delta log with delta-rs (``deltalake``), so files that a later commit
 removed are never seen. Only rows of runs with status ``done`` count: a run that died part-way
-may have committed connections before it was rolled back.
-
-``wtsj query SEQ_ID --out DIR`` answers like the paper's Table II: every maximal l-connection of
-the library sequence with any other sequence, oriented from the query's side, sorted by sequence
-then query position. ``wtsj query --amc FILE`` (or ``--npy``) answers for a new recording through
-:class:`jobs.online.BlockIndex`.
+may have committed connections before it was rolled back. Serving (queries, the online index)
+and the plots read the tables through this module only.
 """
 from __future__ import annotations
 
-import argparse
 import difflib
-import json
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from wtsj_core import score_and_time_scale
+
+# Query-side connection rows: the query's interval, the other sequence's, score and time scale.
 ROW_COLUMNS = ["seq", "query_start", "query_end", "seq_start", "seq_end", "score", "time_scale"]
-EXIT_FAILED = 1
-EXIT_USAGE = 2
 
 
 class QueryError(Exception):
@@ -215,8 +209,18 @@ def resolve_run(out, eps=None, l=None, delta=None) -> RunParams:
     )
 
 
-def _runs_filter(params: RunParams) -> list[tuple]:
-    # Rows of this parameter set written by finished runs (AND of the terms).
+def runs_filter(params: RunParams) -> list[tuple]:
+    """Row filter (AND terms) for rows of ``params`` written by its finished runs.
+
+    Parameters
+    ----------
+    params : RunParams
+
+    Returns
+    -------
+    list of tuple
+        ``(column, op, value)`` terms for :func:`read_table`.
+    """
     return [("eps", "=", params.eps), ("l", "=", params.l), ("delta", "=", params.delta),
             ("run_id", "in", list(params.run_ids))]
 
@@ -235,7 +239,7 @@ def library_ids(out, params: RunParams) -> list[str]:
     list of str
         Sorted sequence ids.
     """
-    joined = read_table(out, "joined", columns=["seq_id"], filters=_runs_filter(params))
+    joined = read_table(out, "joined", columns=["seq_id"], filters=runs_filter(params))
     return sorted(set(joined.seq_id))
 
 
@@ -342,38 +346,11 @@ def finish_rows(rows: pd.DataFrame) -> pd.DataFrame:
         Columns :data:`ROW_COLUMNS`, sorted by ``seq, query_start, query_end, seq_start, seq_end``.
     """
     rows = rows.astype({c: np.int64 for c in ROW_COLUMNS[1:5]}).astype({"seq": object})
-    q_len = rows.query_end - rows.query_start + 1
-    s_len = rows.seq_end - rows.seq_start + 1
-    rows = rows.assign(score=np.minimum(q_len, s_len).astype(np.int64), time_scale=q_len / s_len)
+    # The query is the "Q" side of the ratio: time_scale = query length / sequence length.
+    score, time_scale = score_and_time_scale(rows.seq_start, rows.seq_end, rows.query_start, rows.query_end)
+    rows = rows.assign(score=np.asarray(score, dtype=np.int64), time_scale=np.asarray(time_scale))
     rows = rows.sort_values(ROW_COLUMNS[:5], kind="stable").reset_index(drop=True)
     return rows[ROW_COLUMNS]
-
-
-def connectable_sequences(out, seq_id: str, eps=None, l=None, delta=None) -> tuple[pd.DataFrame, RunParams]:
-    """Every maximal l-connection of a library sequence with the others (the paper's Table II).
-
-    Parameters
-    ----------
-    out : str or Path
-        Results folder.
-    seq_id : str
-        The query: a sequence of the library.
-    eps, l, delta : optional
-        Parameter set (default: the latest done run's; see :func:`resolve_run`).
-
-    Returns
-    -------
-    tuple
-        ``(rows, params)``: rows with columns :data:`ROW_COLUMNS` and the :class:`RunParams` used.
-
-    Raises
-    ------
-    QueryError
-        Missing results, no such run, or an unknown sequence.
-    """
-    params = resolve_run(out, eps, l, delta)
-    check_sequence_id(out, seq_id, params)
-    return _sequence_rows(out, seq_id, params), params
 
 
 def pair_connections(out, a: str, b: str, params: RunParams) -> np.ndarray:
@@ -392,13 +369,28 @@ def pair_connections(out, a: str, b: str, params: RunParams) -> np.ndarray:
     numpy.ndarray
         ``(k, 4)`` int64 ``(a_start, a_end, b_start, b_end)``, sorted.
     """
-    rows = _sequence_rows(out, a, params)
+    rows = sequence_rows(out, a, params)
     rows = rows[rows.seq == b]
     return rows[["query_start", "query_end", "seq_start", "seq_end"]].to_numpy(dtype=np.int64).reshape(-1, 4)
 
 
-def _sequence_rows(out, seq_id, params) -> pd.DataFrame:
-    runs = _runs_filter(params)
+def sequence_rows(out, seq_id: str, params: RunParams) -> pd.DataFrame:
+    """Every connection of ``seq_id`` under ``params``, oriented from its side.
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+    seq_id : str
+        A library sequence.
+    params : RunParams
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`ROW_COLUMNS` (see :func:`oriented_rows`).
+    """
+    runs = runs_filter(params)
     conns = read_table(out, "connections", columns=["seq_a", "seq_b", "a_start", "a_end", "b_start", "b_end"],
                        filters=[runs + [("seq_a", "=", seq_id)], runs + [("seq_b", "=", seq_id)]])
     return oriented_rows(conns, seq_id)
@@ -419,187 +411,4 @@ def library_connections(out, params: RunParams) -> pd.DataFrame:
         ``seq_a, seq_b, a_start, a_end, b_start, b_end, score, time_scale``.
     """
     return read_table(out, "connections", columns=["seq_a", "seq_b", "a_start", "a_end", "b_start", "b_end",
-                                                   "score", "time_scale"], filters=_runs_filter(params))
-
-
-# -- output ---------------------------------------------------------------------------------------
-def format_rows(rows: pd.DataFrame, fmt: str, title: str = "query") -> str:
-    """Render query rows as a Table II-style text table, JSON (a list of objects) or CSV.
-
-    Parameters
-    ----------
-    rows : pandas.DataFrame
-        Columns :data:`ROW_COLUMNS`.
-    fmt : {"table", "json", "csv"}
-        Output format.
-    title : str
-        First line of the text table.
-
-    Returns
-    -------
-    str
-        Without a trailing newline.
-    """
-    if fmt == "json":
-        records = [
-            {k: (str(v) if k == "seq" else float(v) if k == "time_scale" else int(v)) for k, v in zip(ROW_COLUMNS, r)}
-            for r in rows[ROW_COLUMNS].itertuples(index=False)
-        ]
-        return json.dumps(records)
-    if fmt == "csv":
-        return rows[ROW_COLUMNS].to_csv(index=False, lineterminator="\n").rstrip("\n")
-    if fmt != "table":
-        raise ValueError(f"unknown format {fmt!r}")
-    return _text_table(rows, title)
-
-
-def _text_table(rows: pd.DataFrame, title: str) -> str:
-    n_seq = rows.seq.nunique()
-    head = f"{title}: {n_seq} connectable sequence(s), {len(rows)} maximal connection(s)"
-    if rows.empty:
-        return head
-    width = max(3, len(str(int(rows[ROW_COLUMNS[1:5]].to_numpy().max()))))
-    span = lambda s, e: f"[{s:0{width}d}:{e:0{width}d}]"  # noqa: E731  (Table II style)
-    cells = [
-        (span(r.query_start, r.query_end), span(r.seq_start, r.seq_end), str(r.seq), f"{r.time_scale:.3f}", str(r.score))
-        for r in rows.itertuples(index=False)
-    ]
-    header = ("subseq. in query", "subseq. in seq.", "sequence", "time scale", "score")
-    widths = [max(len(h), *(len(c[k]) for c in cells)) for k, h in enumerate(header)]
-    line = lambda vals: "  ".join(v.ljust(w) for v, w in zip(vals, widths)).rstrip()  # noqa: E731
-    return "\n".join([head, line(header), *(line(c) for c in cells)])
-
-
-# -- command line ---------------------------------------------------------------------------------
-def add_query_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the ``wtsj query`` options to a (sub)parser; its handler is :func:`run_query`.
-
-    Parameters
-    ----------
-    parser : argparse.ArgumentParser
-        The ``query`` subcommand's parser.
-
-    Returns
-    -------
-    None
-    """
-    parser.add_argument("seq_id", nargs="?", metavar="SEQ_ID", help="a sequence of the library")
-    parser.add_argument("--amc", type=Path, metavar="FILE.amc", help="query with a new recording (AMC, or BVH) instead")
-    parser.add_argument("--asf", type=Path, metavar="FILE.asf", help="skeleton of --amc (default: NN.asf beside it)")
-    parser.add_argument("--npy", type=Path, metavar="FILE.npy", help="query with an (n_frames, 30) feature matrix instead")
-    parser.add_argument("--out", type=Path, metavar="DIR", help="results folder (default: config paths.out)")
-    parser.add_argument("--format", choices=["table", "json", "csv"], default="table", help="output format")
-    parser.add_argument("--eps", type=float, metavar="E", help="parameter set (default: the latest finished run's)")
-    parser.add_argument("-l", "--min-length", dest="l", type=int, help="parameter set")
-    parser.add_argument("--delta", type=float, metavar="D", help="parameter set")
-    parser.set_defaults(handler=run_query)
-
-
-def default_out(args) -> Path:
-    """The results folder of a command: ``--out``, or the default config's ``paths.out``.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed options (``out`` may be None).
-
-    Returns
-    -------
-    pathlib.Path
-    """
-    if getattr(args, "out", None) is not None:
-        return args.out
-    from jobs.config import load_config
-
-    return load_config(None).out
-
-
-def one_line(exc: BaseException) -> str:
-    """An exception's message on one line (line breaks joined with spaces).
-
-    Parameters
-    ----------
-    exc : BaseException
-
-    Returns
-    -------
-    str
-        The message, or the exception's type name if it has none.
-    """
-    text = " ".join(part.strip() for part in str(exc).splitlines() if part.strip())
-    return text or type(exc).__name__
-
-
-def report_failure(exc: BaseException) -> int:
-    """Print ``wtsj: <message>`` (one line) on stderr.
-
-    Parameters
-    ----------
-    exc : BaseException
-        What went wrong.
-
-    Returns
-    -------
-    int
-        The failure exit status (1).
-    """
-    print(f"wtsj: {one_line(exc)}", file=sys.stderr)
-    return EXIT_FAILED
-
-
-def failures() -> tuple:
-    """Exception types a query or plot turns into a one-line error (missing data, bad input).
-
-    Returns
-    -------
-    tuple of type
-        :class:`QueryError`, ``ValueError`` (incl. ``MocapParseError``), ``OSError``, delta-rs's
-        ``DeltaError`` and ``pyarrow.ArrowException``.
-    """
-    import pyarrow as pa
-    from deltalake.exceptions import DeltaError
-
-    return (QueryError, ValueError, OSError, DeltaError, pa.ArrowException)
-
-
-def run_query(args) -> int:
-    """Run ``wtsj query``; print the answer on stdout and return the exit status.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed :func:`add_query_arguments` options.
-
-    Returns
-    -------
-    int
-        0 on success, 1 if the query failed, 2 for a wrong combination of options.
-    """
-    sources = [name for name in ("seq_id", "amc", "npy") if getattr(args, name) is not None]
-    if len(sources) != 1:
-        print("wtsj query: give exactly one of SEQ_ID, --amc FILE or --npy FILE", file=sys.stderr)
-        return EXIT_USAGE
-    if args.asf is not None and args.amc is None:
-        print("wtsj query: --asf goes with --amc", file=sys.stderr)
-        return EXIT_USAGE
-    try:
-        out = default_out(args)
-        if args.seq_id is not None:
-            rows, params = connectable_sequences(out, args.seq_id, args.eps, args.l, args.delta)
-            title = f"query {args.seq_id} ({params.label()})"
-        else:
-            rows, params, name = _online_query(out, args)
-            title = f"query {name} (new recording; {params.label()})"
-    except failures() as exc:
-        return report_failure(exc)
-    print(format_rows(rows, args.format, title))
-    return 0
-
-
-def _online_query(out, args):
-    from jobs.online import BlockIndex, read_query_features
-
-    path = args.amc if args.amc is not None else args.npy
-    features = read_query_features(path, asf=args.asf, npy=args.npy is not None)
-    index = BlockIndex.load(out, args.eps, args.l, args.delta)
-    return index.query(features), index.params, path.stem
+                                                   "score", "time_scale"], filters=runs_filter(params))

@@ -1,4 +1,4 @@
-"""Schemas of the job's tables (DESIGN.md), as Spark DDL strings."""
+"""Schemas of the job's tables (see the README's table list), as Spark DDL strings."""
 from __future__ import annotations
 
 SEQUENCES = (

@@ -1,4 +1,8 @@
-"""The ``wtsj`` command line: join recordings, or run the demo on the bundled sample library."""
+"""The ``wtsj`` command line: join recordings, run the all-pairs job, query and plot its results.
+
+The top of the import graph: commands parse options and call the serving, plotting and pipeline
+modules; nothing below imports from here except the exit statuses of :mod:`jobs.cli.errors`.
+"""
 from __future__ import annotations
 
 import argparse
@@ -6,17 +10,16 @@ import json
 import sys
 from pathlib import Path
 
+from jobs.cli.errors import EXIT_FAILED
 from jobs.config import ConfigError, load_config
-
-EXIT_USAGE = 2
-EXIT_FAILED = 1
+from wtsj_core.join import METHODS
 
 
 def _add_join_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config (default: conf/default.toml)")
     parser.add_argument("--eps", type=float, help="matching threshold (config join.eps)")
     parser.add_argument("-l", "--min-length", dest="l", type=int, help="minimum score (config join.l)")
-    parser.add_argument("--method", choices=["flood", "skywave"], help="refinement (config join.method)")
+    parser.add_argument("--method", choices=sorted(METHODS), help="refinement (config join.method)")
     parser.add_argument("--format", choices=["table", "json"], default="table", help="output format")
 
 
@@ -42,12 +45,12 @@ def build_parser() -> argparse.ArgumentParser:
         "demo", help="run the all-pairs job on the bundled sample library and print what it found"
     )
     add_arguments(demo)
-    from jobs.query import add_query_arguments
+    from jobs.cli.query import add_query_arguments
 
     add_query_arguments(commands.add_parser(
         "query", help="connectable sequences of a library sequence or a new recording (Table II)"
     ))
-    from jobs.plots import add_plot_arguments
+    from jobs.cli.plot import add_plot_arguments
 
     add_plot_arguments(commands.add_parser("plot", help="draw a pair's matching matrix or the library's connections"))
     return parser
@@ -99,7 +102,3 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError, OSError) as exc:
         print(f"wtsj: {exc}", file=sys.stderr)
         return EXIT_FAILED
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -4,14 +4,12 @@ from __future__ import annotations
 from collections.abc import Iterator
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
+from wtsj_core.feature_file import FEATURE_SUFFIX, read_feature_file
+from wtsj_core.mocap import FEATURE_DIM
+
 from .schemas import SEQUENCES
-
-
-FEATURE_SUFFIX = ".npy"
-FEATURE_DIM = 30  # len(wtsj_core.mocap.FEATURE_NAMES): every sequence of a library has this many
 
 
 def library_files(library: str | Path) -> list[tuple[str, Path]]:
@@ -61,35 +59,6 @@ def list_library(spark, library: str | Path):
     return spark.createDataFrame(rows, "seq_id string, subject string, source string")
 
 
-def read_feature_file(path: str | Path) -> np.ndarray:
-    """Load a ``.npy`` feature matrix, checked: 2-D, numeric, finite, at least one frame.
-
-    Parameters
-    ----------
-    path : str or Path
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(n_frames, d)`` float32.
-
-    Raises
-    ------
-    ValueError
-        With the file name and the reason.
-    """
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as exc:
-        raise ValueError(f"{Path(path).name}: not a readable .npy array ({exc})") from None
-    if arr.ndim != 2 or arr.shape[0] == 0 or not np.issubdtype(arr.dtype, np.number):
-        raise ValueError(f"{Path(path).name}: expected a non-empty 2-D numeric array, got {arr.dtype} {arr.shape}")
-    bad = ~np.isfinite(arr).all(axis=1)
-    if bad.any():
-        raise ValueError(f"{Path(path).name}: frame {int(np.flatnonzero(bad)[0])} is not finite")
-    return arr.astype(np.float32)
-
-
 def load_sequence(seq_id: str, subject: str, source: str, run_id: str) -> dict:
     """Parse one file into a ``sequences`` row; a bad file becomes a row with status ``error``.
 
@@ -114,15 +83,17 @@ def load_sequence(seq_id: str, subject: str, source: str, run_id: str) -> dict:
         if len(features) == 0:
             raise ValueError("no frames")
     except (MocapParseError, ValueError, OSError) as exc:
-        return row | {"n_frames": 0, "dim": 0, "features": None, "status": "error", "error": str(exc)}
+        return _error_row(row, str(exc))
     except Exception as exc:  # anything else is still this file's problem, not the job's
-        return row | {"n_frames": 0, "dim": 0, "features": None, "status": "error",
-                      "error": f"{type(exc).__name__}: {exc}"}
+        return _error_row(row, f"{type(exc).__name__}: {exc}")
     n, d = features.shape
     if d != FEATURE_DIM:
-        return row | {"n_frames": 0, "dim": 0, "features": None, "status": "error",
-                      "error": f"{Path(source).name}: {d} features per frame, the library uses {FEATURE_DIM}"}
+        return _error_row(row, f"{Path(source).name}: {d} features per frame, the library uses {FEATURE_DIM}")
     return row | {"n_frames": n, "dim": d, "features": features.reshape(-1), "status": "ok", "error": None}
+
+
+def _error_row(row: dict, reason: str) -> dict:
+    return row | {"n_frames": 0, "dim": 0, "features": None, "status": "error", "error": reason}
 
 
 def ingest(files_df, run_id: str):

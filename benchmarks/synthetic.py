@@ -1,11 +1,13 @@
-"""Synthetic mocap libraries with planted connections, cut from real CMU feature sequences (issue 5).
+"""Synthetic mocap libraries with planted connections, cut from real CMU feature sequences.
+
+A benchmark tool, not part of the product: it makes libraries whose true connections are known.
 
 Every synthetic sequence is a splice of *segments* of real feature sequences (the ``(n, 30)``
 float32 matrices of :func:`wtsj_core.mocap.load_features`). Each segment is time-warped by its own
 factor in ``warp`` (0.7-1.3; linear-interpolation resampling, so a segment of ``L`` source frames
 becomes ``round(L * factor)`` frames), and every sequence gets its own small Gaussian jitter
 (``noise``, clipped back into ``[0, 1]``). Lengths are uniform in ``[min_len, max_len]``. The
-library is written as ``DIR/syn_XXXX.npy`` (float32, read by :mod:`jobs.ingest`), plus
+library is written as ``DIR/syn_XXXX.npy`` (float32, read by :mod:`jobs.pipeline.ingest`), plus
 ``DIR/planted.csv`` (the planted connections) and ``DIR/segments.csv`` (provenance of every frame).
 
 The relatedness problem, and how it is solved
@@ -19,7 +21,7 @@ isolation below (``isolate=False``, N = 100, seed 0): 1,095 of the 4,950 pairs s
 frames, and of the other pairs 103 of a sample of 300 (34 %) are connectable all the same: about
 half of all pairs connect. "Unrelated pairs" would vanish and the pruning benchmark would measure
 nothing. Disjoint source slices per group do not
-fix it: there are not enough frames (67k / 333 groups = 200 frames each), and the natural
+solve it: there are not enough frames (67k / 333 groups = 200 frames each), and the natural
 repetition connects disjoint slices anyway.
 
 So sequences come in **families** of 2-4 (``family_size``), and relatedness is made explicit:
@@ -38,8 +40,8 @@ So sequences come in **families** of 2-4 (``family_size``), and relatedness is m
   Across families the features no longer line up: the feature means differ (0.13 to 0.84) so a
   permuted or reflected frame lands ~1.0 away from any real one. Transforms are drawn with a
   guard: a candidate is redrawn if, on a fixed probe sample of source frames, it maps some frame
-  within ``separation`` (0.5 = 2 x the default eps) of that frame's image under an earlier
-  family's transform; that is the case that matters, the same source frame reused by two
+  within ``separation`` (0.5 = 2 x the default eps) of that frame's image under the transform
+  of a family drawn already; that is the case that matters, the same source frame reused by two
   families. Measured (seed 0, eps 0.25, l 60, delta 0.1, sampled pairs joined exactly with
   ``l_eps_join``): no unrelated pair connectable at N = 100 (0 of 300 sampled) or N = 1000 (0 of
   400), versus 34 % without the transforms (above); recall of the planted connections 164 / 164
@@ -57,7 +59,7 @@ So sequences come in **families** of 2-4 (``family_size``), and relatedness is m
 
 The figures above come from :func:`measure_library`, which the CLI prints::
 
-    python -m jobs.synthetic --source ../shared/data/cmu --n 100 --out DIR [--seed S]
+    python -m benchmarks.synthetic --source ../shared/data/cmu --n 100 --out DIR [--seed S]
 
 Everything is deterministic for a seed (the sources are taken in sorted name order).
 """
@@ -72,10 +74,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from wtsj_core import resample_frames
+from wtsj_core.mocap import FEATURE_DIM
+
 if __package__ in (None, ""):  # run as a file
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-FEATURE_DIM = 30
 PLANTED_COLUMNS = [
     "seq_a", "seq_b", "a_start", "a_end", "b_start", "b_end",
     "source", "src_start", "src_end", "family", "kind",
@@ -163,8 +167,8 @@ def draw_transforms(count: int, sources: dict[str, np.ndarray], rng: np.random.G
     """Draw ``count`` cube symmetries that keep every probe frame ``separation`` apart pairwise.
 
     A candidate is redrawn while some probe frame (a fixed random sample of source frames) lands
-    within ``separation`` of its image under an earlier transform; after ``_MAX_DRAWS`` tries the
-    best candidate (largest minimum) is kept.
+    within ``separation`` of its image under a transform already chosen; after ``_MAX_DRAWS``
+    tries the best candidate (largest minimum) is kept.
     """
     frames = np.concatenate(list(sources.values()))
     probes = frames[rng.integers(0, len(frames), min(_PROBES, len(frames)))].astype(np.float64)
@@ -193,11 +197,7 @@ def _pick_source(rng, names, lengths, min_len: int) -> str:
 
 
 def _resample(src: np.ndarray, start: int, src_len: int, out_len: int) -> np.ndarray:
-    pos = start + np.linspace(0.0, src_len - 1, out_len)
-    i0 = np.floor(pos).astype(np.int64)
-    i1 = np.minimum(i0 + 1, start + src_len - 1)
-    frac = (pos - i0)[:, None]
-    return src[i0] * (1.0 - frac) + src[i1] * frac
+    return resample_frames(src, start + np.linspace(0.0, src_len - 1, out_len))
 
 
 def plan_library(sources: dict[str, np.ndarray], n: int, *, min_len=500, max_len=3000, seed=0,
@@ -462,8 +462,8 @@ def report_lines(m: dict) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m jobs.synthetic --source DIR --n N --out DIR [--seed S]``."""
-    parser = argparse.ArgumentParser(prog="python -m jobs.synthetic", description=__doc__.split("\n")[0])
+    """``python -m benchmarks.synthetic --source DIR --n N --out DIR [--seed S]``."""
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.synthetic", description=__doc__.split("\n")[0])
     parser.add_argument("--source", type=Path, required=True, help="real mocap library (e.g. ../shared/data/cmu)")
     parser.add_argument("--n", type=int, required=True, help="number of synthetic sequences")
     parser.add_argument("--out", type=Path, required=True, help="output folder")

@@ -2,7 +2,8 @@
 
 Pairs are partitioned by ``seq_a``; each task reads the features of the sequences it needs from
 the ``sequences`` Delta table once (through delta-rs, the table's current files only, see
-:func:`jobs.query.read_arrow`) and keeps them, with their block summaries, for all of its pairs.
+:func:`jobs.results.read_arrow`), checks each once and keeps it, with its block summary, for all
+of its pairs, which are joined by the unchecked engine :func:`wtsj_core.join_trusted`.
 """
 from __future__ import annotations
 
@@ -11,11 +12,13 @@ from collections.abc import Iterator
 import numpy as np
 import pandas as pd
 
+from wtsj_core import score_and_time_scale
+
 from .schemas import CONNECTIONS
 
 
 def _features_of(out: str, seq_ids) -> dict[str, np.ndarray]:
-    from jobs.query import load_features
+    from jobs.results import load_features
 
     wanted = set(seq_ids)
     features = load_features(out, wanted)
@@ -46,7 +49,8 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
     pyspark.sql.DataFrame
         Rows of the ``connections`` schema.
     """
-    from wtsj_core import join_sequences, summarize
+    from wtsj_core import join_trusted, summarize
+    from wtsj_core.validation import check_sequence
 
     def join_batches(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
         batches = list(batches)
@@ -56,31 +60,33 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
         if pairs.empty:
             return
         features = _features_of(out, set(pairs.seq_a) | set(pairs.seq_b))
-        summaries = {}
+        prepared = {}
 
-        def summary(seq_id):
-            if seq_id not in summaries:
-                summaries[seq_id] = summarize(features[seq_id], delta)
-            return summaries[seq_id]
+        def prepare(seq_id):
+            # Checked once per task: float64 frames and their summary, shared by all its pairs.
+            if seq_id not in prepared:
+                checked = check_sequence(features[seq_id], seq_id)
+                prepared[seq_id] = (checked, summarize(checked, delta))
+            return prepared[seq_id]
 
-        frames = []
+        found = []
         for a, b in zip(pairs.seq_a, pairs.seq_b):
-            rows, _ = join_sequences(features[a], features[b], eps, l, summaries=(summary(a), summary(b)), method=method)
+            (P, sP), (Q, sQ) = prepare(a), prepare(b)
+            rows, _ = join_trusted(P, Q, sP, sQ, eps, l, method=method)
             if len(rows):
-                frames.append(_rows_frame(a, b, rows, eps, l, delta, run_id))
-        if frames:
-            yield pd.concat(frames, ignore_index=True)
+                found.append(_rows_frame(a, b, rows, eps, l, delta, run_id))
+        if found:
+            yield pd.concat(found, ignore_index=True)
 
     return pairs_df.select("seq_a", "seq_b").repartition(partitions, "seq_a").mapInPandas(join_batches, CONNECTIONS)
 
 
 def _rows_frame(a, b, rows: np.ndarray, eps, l, delta, run_id) -> pd.DataFrame:
-    p_len = rows[:, 1] - rows[:, 0] + 1
-    q_len = rows[:, 3] - rows[:, 2] + 1
+    score, time_scale = score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
     return pd.DataFrame({
         "seq_a": a, "seq_b": b,
         "a_start": rows[:, 0].astype(np.int32), "a_end": rows[:, 1].astype(np.int32),
         "b_start": rows[:, 2].astype(np.int32), "b_end": rows[:, 3].astype(np.int32),
-        "score": np.minimum(p_len, q_len).astype(np.int32), "time_scale": q_len / p_len,
+        "score": score.astype(np.int32), "time_scale": time_scale,
         "eps": eps, "l": np.int32(l), "delta": delta, "run_id": run_id,
     })

@@ -8,21 +8,23 @@ block pairs within ``t`` (the same exact test the core's block-wise join uses).
 """
 from __future__ import annotations
 
-import itertools
 from collections.abc import Iterator
 
 import numpy as np
 import pandas as pd
 
+from wtsj_core.blockwise import block_threshold
+from wtsj_core.grid import PROJECTION_SAMPLE, cell_keys, cell_side, fit_projection, neighbour_cell_pairs
+from wtsj_core.matching import matching_matrix_trusted
+
+from .caching import CacheScope
 from .schemas import BLOCK_PAIRS
 
-_SIDE_SLACK = 1e-6  # cells a hair wider than t: rounding in the projection can never split a pair
-_SAMPLE = 20000
-_CHUNK = 4096
+_CHUNK = 4096  # rows of one cell pair's exact test per matrix
 
 
-def fit_projection(blocks_df, dims: int, seed: int = 0, expected_rows: int | None = None) -> np.ndarray:
-    """Return a ``(dims, d)`` orthonormal projection: leading principal axes of sampled references.
+def fit_block_projection(blocks_df, dims: int, seed: int = 0, expected_rows: int | None = None) -> np.ndarray:
+    """Fit the grid projection (:func:`wtsj_core.grid.fit_projection`) on sampled block references.
 
     Parameters
     ----------
@@ -33,73 +35,30 @@ def fit_projection(blocks_df, dims: int, seed: int = 0, expected_rows: int | Non
     seed : int
         Sampling seed.
     expected_rows : int, optional
-        Rough number of blocks, to sample about 20,000 of them by hash without counting first.
+        Rough number of blocks, to sample about ``PROJECTION_SAMPLE`` of them by hash without
+        counting first.
 
     Returns
     -------
     numpy.ndarray
-        Rows are orthonormal; padded with random orthonormal axes if the sample is too small.
+        ``(k, d)`` orthonormal rows.
     """
     from pyspark.sql import functions as F
 
-    stride = max(1, (expected_rows or 0) // _SAMPLE)
+    stride = max(1, (expected_rows or 0) // PROJECTION_SAMPLE)
     picked = blocks_df.where(F.pmod(F.xxhash64("seq_id", "block_idx", F.lit(seed)), F.lit(stride)) == 0)
-    refs = [r.ref for r in picked.select("ref").limit(_SAMPLE).collect()]
+    refs = [r.ref for r in picked.select("ref").limit(PROJECTION_SAMPLE).collect()]
     if not refs:
-        refs = [r.ref for r in blocks_df.select("ref").limit(_SAMPLE).collect()]
-    dim = len(refs[0])
-    rng = np.random.default_rng(seed)
-    basis = np.linalg.qr(rng.normal(size=(dim, dim)))[0].T
-    if len(refs) > 1:
-        X = np.asarray(refs, dtype=np.float64)
-        _, _, vt = np.linalg.svd(X - X.mean(axis=0), full_matrices=False)
-        # Few samples give fewer axes than d: complete them to an orthonormal basis.
-        basis = np.linalg.qr(np.vstack([vt, basis]).T)[0].T
-    return np.ascontiguousarray(basis[: min(dims, dim)])
-
-
-def cell_keys(refs: np.ndarray, projection: np.ndarray, side: float) -> np.ndarray:
-    """Return the ``(n, k)`` int64 grid cell of each reference."""
-    return np.floor((np.asarray(refs, dtype=np.float64) @ projection.T) / side).astype(np.int64)
-
-
-def cell_side(eps: float, delta: float) -> float:
-    """Return the grid cell side for a run: the block threshold, widened a hair."""
-    from wtsj_core.blockwise import block_threshold
-
-    return block_threshold(eps, delta, delta) * (1.0 + _SIDE_SLACK)
-
-
-def neighbour_cell_pairs(cells: list[tuple[int, ...]]) -> list[tuple[str, str]]:
-    """Every unordered pair of occupied cells that are equal or adjacent (Chebyshev distance <= 1).
-
-    Parameters
-    ----------
-    cells : list of tuple of int
-        Distinct occupied cells.
-
-    Returns
-    -------
-    list of (str, str)
-        Cell keys ``(a, b)`` with ``a <= b``, each unordered pair once.
-    """
-    occupied = {tuple(c) for c in cells}
-    offsets = list(itertools.product((-1, 0, 1), repeat=len(next(iter(occupied))))) if occupied else []
-    pairs = set()
-    for cell in occupied:
-        for off in offsets:
-            other = tuple(c + o for c, o in zip(cell, off))
-            if other in occupied:
-                a, b = sorted((_key(cell), _key(other)))
-                pairs.add((a, b))
-    return sorted(pairs)
+        refs = [r.ref for r in blocks_df.select("ref").limit(PROJECTION_SAMPLE).collect()]
+    return fit_projection(np.asarray(refs, dtype=np.float64), dims, seed)
 
 
 def _key(cell) -> str:
     return ",".join(str(int(c)) for c in cell)
 
 
-def grid_block_pairs(spark, blocks_df, eps: float, delta: float, projection: np.ndarray, new_ids=None):
+def grid_block_pairs(spark, blocks_df, eps: float, delta: float, projection: np.ndarray, new_ids=None, *,
+                     cache: CacheScope):
     """All pairs of blocks of different sequences whose references are within ``eps + 2 delta``.
 
     Parameters
@@ -110,9 +69,11 @@ def grid_block_pairs(spark, blocks_df, eps: float, delta: float, projection: np.
     eps, delta : float
         Join parameters.
     projection : numpy.ndarray
-        ``(k, d)`` orthonormal rows from :func:`fit_projection`.
+        ``(k, d)`` orthonormal rows from :func:`fit_block_projection`.
     new_ids : collection of str, optional
         Only pairs involving at least one of these sequences are produced (incremental runs).
+    cache : CacheScope
+        Holds the blocks with their cells (read twice) until the caller's scope closes.
 
     Returns
     -------
@@ -120,8 +81,6 @@ def grid_block_pairs(spark, blocks_df, eps: float, delta: float, projection: np.
         ``block_pairs`` rows oriented ``seq_a < seq_b``, each matching block pair exactly once.
     """
     from pyspark.sql import functions as F
-
-    from wtsj_core.blockwise import block_threshold
 
     threshold = block_threshold(eps, delta, delta)
     side = cell_side(eps, delta)
@@ -135,13 +94,12 @@ def grid_block_pairs(spark, blocks_df, eps: float, delta: float, projection: np.
             b = b.assign(len=(b["end"] - b["start"] + 1).astype(np.int32), cell=[_key(k) for k in keys])
             yield b[["seq_id", "block_idx", "len", "ref", "cell"]]
 
-    celled = blocks_df.mapInPandas(
+    celled = cache.persist(blocks_df.mapInPandas(
         with_cells, "seq_id string, block_idx int, len int, ref array<float>, cell string"
-    ).cache()
+    ))
     cells = [tuple(int(v) for v in r.cell.split(",")) for r in celled.select("cell").distinct().collect()]
-    pair_rows = [(i, a, b) for i, (a, b) in enumerate(neighbour_cell_pairs(cells))]
+    pair_rows = [(i, _key(a), _key(b)) for i, (a, b) in enumerate(neighbour_cell_pairs(cells))]
     if not pair_rows:
-        celled.unpersist()
         return spark.createDataFrame([], BLOCK_PAIRS)
     cell_pairs = spark.createDataFrame(pair_rows, "pair_id long, cell_a string, cell_b string")
     side_a = celled.join(F.broadcast(cell_pairs), celled.cell == cell_pairs.cell_a).withColumn("side", F.lit(0))
@@ -160,8 +118,6 @@ def grid_block_pairs(spark, blocks_df, eps: float, delta: float, projection: np.
 
 
 def _exact_pairs(group: pd.DataFrame, threshold: float, eps: float, new) -> pd.DataFrame:
-    from wtsj_core.matching import _matching_matrix_checked
-
     a = group[group.side == 0]
     b = group[group.side == 1]
     same_cell = len(b) == 0
@@ -174,7 +130,7 @@ def _exact_pairs(group: pd.DataFrame, threshold: float, eps: float, new) -> pd.D
     new_y = np.isin(seq_y, new) if new is not None else np.ones(len(b), bool)
     found = []
     for start in range(0, len(a), _CHUNK):
-        M = _matching_matrix_checked(refs_x[start : start + _CHUNK], refs_y, threshold)
+        M = matching_matrix_trusted(refs_x[start : start + _CHUNK], refs_y, threshold)
         xi, yi = np.nonzero(M)
         xi += start
         keep = seq_x[xi] != seq_y[yi]

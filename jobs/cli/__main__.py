@@ -1,0 +1,6 @@
+"""``python -m jobs.cli``: the ``wtsj`` command."""
+import sys
+
+from jobs.cli import main
+
+sys.exit(main())

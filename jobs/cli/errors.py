@@ -1,0 +1,58 @@
+"""Exit statuses and one-line error reports shared by every ``wtsj`` command."""
+from __future__ import annotations
+
+import sys
+
+EXIT_OK = 0
+EXIT_FAILED = 1  # the command ran and failed (bad input, missing results, bad config)
+EXIT_USAGE = 2  # wrong options (argparse uses 2 as well)
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line (line breaks joined with spaces).
+
+    Parameters
+    ----------
+    exc : BaseException
+
+    Returns
+    -------
+    str
+        The message, or the exception's type name if it has none.
+    """
+    text = " ".join(part.strip() for part in str(exc).splitlines() if part.strip())
+    return text or type(exc).__name__
+
+
+def report_failure(exc: BaseException) -> int:
+    """Print ``wtsj: <message>`` (one line) on stderr.
+
+    Parameters
+    ----------
+    exc : BaseException
+        What went wrong.
+
+    Returns
+    -------
+    int
+        The failure exit status (1).
+    """
+    print(f"wtsj: {one_line(exc)}", file=sys.stderr)
+    return EXIT_FAILED
+
+
+def failures() -> tuple:
+    """Exception types a query or plot turns into a one-line error (missing data, bad input).
+
+    Returns
+    -------
+    tuple of type
+        :class:`QueryError`, ``ValueError`` (incl. ``MocapParseError``), ``OSError``, delta-rs's
+        ``DeltaError`` and ``pyarrow.ArrowException``.
+    """
+    import pyarrow as pa
+    from deltalake.exceptions import DeltaError
+
+    from jobs.results import QueryError
+
+    return (QueryError, ValueError, OSError, DeltaError, pa.ArrowException)

@@ -1,0 +1,42 @@
+"""Options shared by the commands that read a results folder (``query``, ``plot``)."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_results_options(parser: argparse.ArgumentParser) -> None:
+    """Add ``--out DIR`` and the parameter set options ``--eps``, ``-l``, ``--delta`` to ``parser``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        A subcommand's parser.
+
+    Returns
+    -------
+    None
+    """
+    parser.add_argument("--out", type=Path, metavar="DIR", help="results folder (default: config paths.out)")
+    parser.add_argument("--eps", type=float, metavar="E", help="parameter set (default: the latest finished run's)")
+    parser.add_argument("-l", "--min-length", dest="l", type=int, help="parameter set")
+    parser.add_argument("--delta", type=float, metavar="D", help="parameter set")
+
+
+def default_out(args) -> Path:
+    """The results folder of a command: ``--out``, or the default config's ``paths.out``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (``out`` may be None).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    if getattr(args, "out", None) is not None:
+        return args.out
+    from jobs.config import load_config
+
+    return load_config(None).out

@@ -1,0 +1,1 @@
+"""Serving the results: Table II queries of library sequences and the online index of new recordings."""
