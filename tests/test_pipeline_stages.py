@@ -1,0 +1,182 @@
+"""Each Spark stage of the pipeline, alone, on a small DataFrame, against an independent computation.
+
+* ingest:      the rows equal ``np.load`` / ``load_features`` of each file, bad files become error rows;
+* summarize:   the blocks equal the literal Alg. 5 of :func:`tests.naive.naive_summarize`;
+* pair_filter: every pair whose matched blocks, expanded to all-ones frame rectangles, hold an
+               l-connection (brute-force BFS) survives; hopeless pairs are dropped;
+* join_pairs:  the connections read back from a Delta ``sequences`` table equal the BFS reference
+               :func:`tests.naive.naive_l_eps_join` on every pair.
+
+The grid join (stage 3) is covered by ``tests/test_grid_join.py``.
+"""
+from __future__ import annotations
+
+import itertools
+import shutil
+
+import numpy as np
+import pandas as pd
+
+from jobs.pipeline.ingest import ingest
+from jobs.pipeline.join_pairs import join_candidate_pairs
+from jobs.pipeline.pair_filter import filter_pairs
+from jobs.pipeline.schemas import BLOCK_PAIRS, CANDIDATE_PAIRS, CONNECTIONS, SEQUENCES
+from jobs.pipeline.summarize import summarize_sequences
+from jobs.pipeline.tables import append
+from wtsj_core.mocap import load_features
+
+from .mocap_helpers import SAMPLE, SAMPLE_FRAMES
+from .naive import naive_join_matrix, naive_l_eps_join, naive_summarize
+from .smooth import plant, random_walk
+
+
+def sequence_row(seq_id: str, features: np.ndarray, run_id: str = "r0") -> tuple:
+    """A ``sequences`` row (status ok) holding ``features`` flattened as float32."""
+    f = np.asarray(features, dtype=np.float32)
+    return (seq_id, seq_id.split("_", 1)[0], f"/nowhere/{seq_id}.npy", int(f.shape[0]), int(f.shape[1]),
+            f.reshape(-1).tolist(), "ok", None, run_id)
+
+
+# -- stage 1: ingest ------------------------------------------------------------------------------
+def test_ingest_parses_good_files_exactly_and_turns_bad_files_into_error_rows(spark, tmp_path):
+    """One row per file; ok rows hold exactly the file's features, bad files an error naming the problem."""
+    rng = np.random.default_rng(1)
+    good = {}
+    for seq_id, n in (("walk_a", 57), ("walk_b", 83)):
+        feats = random_walk(rng, n, 30, 0.02).astype(np.float32)
+        np.save(tmp_path / f"{seq_id}.npy", feats)
+        good[seq_id] = feats
+    nan = random_walk(rng, 20, 30, 0.02).astype(np.float32)
+    nan[7, 4] = np.nan
+    np.save(tmp_path / "walk_nan.npy", nan)
+    trunc_dir = tmp_path / "subjects" / "02"
+    trunc_dir.mkdir(parents=True)
+    shutil.copy(SAMPLE / "subjects/02/02.asf", trunc_dir / "02.asf")
+    amc = (SAMPLE / "subjects/02/02_01.amc").read_bytes()
+    (trunc_dir / "02_09.amc").write_bytes(amc[: len(amc) // 2 + 37])  # ends in the middle of a frame
+
+    files = [
+        ("walk_a", "walk", str(tmp_path / "walk_a.npy")),
+        ("walk_b", "walk", str(tmp_path / "walk_b.npy")),
+        ("02_01", "02", str(SAMPLE / "subjects/02/02_01.amc")),
+        ("walk_nan", "walk", str(tmp_path / "walk_nan.npy")),
+        ("02_09", "02", str(trunc_dir / "02_09.amc")),
+    ]
+    files_df = spark.createDataFrame(files, "seq_id string, subject string, source string")
+    rows = {r.seq_id: r for r in ingest(files_df, "run-7").collect()}
+
+    assert sorted(rows) == sorted(f[0] for f in files) and len(rows) == len(files)
+    expected = good | {"02_01": load_features(SAMPLE / "subjects/02/02_01.amc")}
+    assert expected["02_01"].shape == (SAMPLE_FRAMES["02_01"], 30)
+    for seq_id, subject, source in files:
+        r = rows[seq_id]
+        assert (r.subject, r.source, r.run_id) == (subject, source, "run-7")
+        if seq_id in expected:
+            f = expected[seq_id]
+            assert (r.status, r.error, r.n_frames, r.dim) == ("ok", None, f.shape[0], 30)
+            got = np.asarray(r.features, dtype=np.float32)
+            assert got.shape == (f.size,) and np.array_equal(got, f.reshape(-1))
+        else:
+            assert (r.status, r.features, r.n_frames, r.dim) == ("error", None, 0, 0)
+    assert rows["walk_nan"].error == "walk_nan.npy: frame 7 is not finite"
+    assert "02_09.amc" in rows["02_09"].error and "file ends mid-frame" in rows["02_09"].error
+
+
+# -- stage 2: summarize ---------------------------------------------------------------------------
+def test_summarize_equals_literal_alg5_per_sequence(spark):
+    """Blocks (start, end, ref_index, ref) per sequence equal the literal Alg. 5, numbered 0..k-1."""
+    rng = np.random.default_rng(2)
+    seqs = {f"s{k}": random_walk(rng, n, 30, 0.02).astype(np.float32) for k, n in enumerate((70, 120, 95))}
+    df = spark.createDataFrame([sequence_row(s, f) for s, f in seqs.items()], SEQUENCES)
+    got = {}
+    for r in summarize_sequences(df, 0.1).collect():
+        got.setdefault(r.seq_id, []).append(r)
+
+    assert sorted(got) == sorted(seqs)
+    for seq_id, P in seqs.items():
+        blocks = sorted(got[seq_id], key=lambda r: r.block_idx)
+        expected = naive_summarize(P, 0.1)
+        assert len(expected) > 3  # several blocks, not one trivial block
+        assert [r.block_idx for r in blocks] == list(range(len(expected)))
+        assert [(r.start, r.end, r.ref_index) for r in blocks] == expected
+        for r in blocks:
+            assert r.delta == 0.1
+            assert np.array_equal(np.asarray(r.ref, dtype=np.float32), P[r.ref_index])
+
+
+# -- stage 4: pair_filter -------------------------------------------------------------------------
+def brute_force_connectable(matched, lengths_a, lengths_b, l) -> bool:
+    """Expand every matched block pair to an all-ones frame rectangle; is there an l-connection?"""
+    off_a = np.concatenate([[0], np.cumsum(lengths_a)])
+    off_b = np.concatenate([[0], np.cumsum(lengths_b)])
+    M = np.zeros((off_a[-1], off_b[-1]), dtype=bool)
+    for i, j in matched:
+        M[off_a[i] : off_a[i + 1], off_b[j] : off_b[j + 1]] = True
+    return len(naive_join_matrix(M, l)) > 0
+
+
+def test_pair_filter_keeps_every_connectable_pair_and_drops_hopeless_ones(spark):
+    """Survivors contain every brute-force connectable pair; too-short and scattered pairs are dropped."""
+    l = 40
+    ten = [10] * 10
+    cases = {  # (seq_a, seq_b): (matched (blk_a, blk_b), block lengths of a, block lengths of b)
+        ("a", "diag"): ([(k, k) for k in range(5)], ten, ten),  # a 50-frame diagonal
+        ("a", "short"): ([(3, 4), (4, 5)], ten, ten),  # 20 frames only
+        ("a", "scattered"): ([(0, 5), (2, 0), (4, 3), (6, 7), (8, 1)], ten, ten),  # 50 rows, none adjacent
+        # warped staircase: 30x5, 5x30, 10x10 rectangles chained corner to corner, 45 frames each way
+        ("b", "warped"): ([(1, 2), (2, 3), (3, 4)], [4, 30, 5, 10], [7, 3, 5, 30, 10]),
+        # the same staircase without its last step: 35 frames, too short
+        ("b", "warped_short"): ([(1, 2), (2, 3)], [4, 30, 5, 10], [7, 3, 5, 30, 10]),
+    }
+    rows = [
+        (a, i, la[i], b, j, lb[j])
+        for (a, b), (matched, la, lb) in cases.items() for i, j in matched
+    ]
+    df = spark.createDataFrame(pd.DataFrame(rows, columns=[c.split()[0] for c in BLOCK_PAIRS.split(", ")]),
+                               BLOCK_PAIRS)
+    got = filter_pairs(df, l).collect()
+    survivors = {(r.seq_a, r.seq_b): r.block_pairs for r in got}
+
+    connectable = {pair for pair, (matched, la, lb) in cases.items() if brute_force_connectable(matched, la, lb, l)}
+    assert connectable == {("a", "diag"), ("b", "warped")}  # the reference itself is not vacuous
+    assert len(got) == len(survivors)  # one row per surviving pair
+    assert set(survivors) >= connectable
+    # Lemma 4.1: no run of consecutive matched rows (or columns) weighs l frames -> dropped.
+    for hopeless in (("a", "short"), ("a", "scattered"), ("b", "warped_short")):
+        assert hopeless not in survivors
+    for pair, count in survivors.items():
+        assert count == len(cases[pair][0])
+
+
+# -- stage 5: join_pairs --------------------------------------------------------------------------
+def test_join_candidate_pairs_equals_naive_join_over_every_pair(spark, tmp_path):
+    """Connections read via the Delta sequences table equal the BFS reference on every pair, exactly."""
+    eps, l, delta = 0.25, 20, 0.1
+    rng = np.random.default_rng(5)
+    seqs = [random_walk(rng, int(n), 30, 0.02) for n in (130, 170, 150, 190)]
+    seqs[1] = plant(rng, seqs[0], seqs[1], 50, 1.2, jitter=0.003)
+    seqs[2] = plant(rng, seqs[1], seqs[2], 45, 0.8, jitter=0.003)
+    seqs[3] = plant(rng, seqs[0], seqs[3], 60, 1.0, jitter=0.003)
+    feats = {f"w_{k}": s.astype(np.float32) for k, s in enumerate(seqs)}
+    out = tmp_path / "out"
+    append(spark.createDataFrame([sequence_row(s, f) for s, f in feats.items()], SEQUENCES), str(out), "sequences")
+
+    pairs = list(itertools.combinations(sorted(feats), 2))
+    pairs_df = spark.createDataFrame([(a, b, 1) for a, b in pairs], CANDIDATE_PAIRS)
+    got_rows = join_candidate_pairs(pairs_df, str(out), eps, l, delta, "flood", "r1", 2).collect()
+
+    expected = set()
+    for a, b in pairs:
+        for p0, p1, q0, q1 in naive_l_eps_join(feats[a], feats[b], eps, l):
+            expected.add((a, b, p0, p1, q0, q1))
+    assert len({(a, b) for a, b, *_ in expected}) >= 2, "fewer than two pairs connect: test is vacuous"
+
+    assert got_rows and list(got_rows[0].asDict()) == [c.split()[0] for c in CONNECTIONS.split(", ")]
+    got = [(r.seq_a, r.seq_b, r.a_start, r.a_end, r.b_start, r.b_end) for r in got_rows]
+    assert len(got) == len(set(got)), "duplicate connection rows"
+    assert set(got) == expected
+    for r in got_rows:
+        a_len, b_len = r.a_end - r.a_start + 1, r.b_end - r.b_start + 1
+        assert r.score == min(a_len, b_len) and r.score >= l
+        assert r.time_scale == b_len / a_len
+        assert (r.eps, r.l, r.delta, r.run_id) == (eps, l, delta, "r1")
