@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Benchmark of the block-wise join (issue 3, paper Sec. V and VI-C, Fig. 16 and 18) on real data.
+"""Benchmark of the block-wise join (paper Sec. V and VI-C, Fig. 16 and 18) on real data.
 
 Prints figures, never asserts a time. Everything runs on the real CMU trials of the shared library
 (``load_features``, 30 features per frame), all in one run so that the figures read as ratios:
@@ -14,10 +14,10 @@ Prints figures, never asserts a time. Everything runs on the real CMU trials of 
    wall - stages: argument and summary validation, sorting), fraction of frame distances
    computed, block pairs matched, block regions. Medians over repeats per pair, then medians over
    pairs (means too: the paper plots averages).
-3. Target (issue 3): on the real pair whose sizes are closest to 2,000 x 1,500, block-wise join
+3. Target: on the real pair whose sizes are closest to 2,000 x 1,500, block-wise join
    time / bare BLAS full float64 distance matrix (``sqrt(max(|p|^2 + |q|^2 - 2 P Q^T, 0))``) and /
    plain ``P @ Q.T`` (float64), interleaved repeats; target <= 0.25 of the bare matrix. Two more
-   ~2,000 x 1,500 pairs for context (the issue's example and a cropped long trial).
+   ~2,000 x 1,500 pairs for context (the example pair and a cropped long trial).
 4. All pairs of the library at eps 0.25, delta 0.1, l 60: per-pair block-wise / bare ratio and
    its median, totals of block-wise vs pair-wise (and bare, gemm) over all pairs.
 
@@ -59,9 +59,9 @@ RESULTS = ROOT / "benchmarks" / "results"
 DELTAS = (0.05, 0.1, 0.15, 0.2)
 EPSILONS = (0.15, 0.2, 0.25, 0.3)
 DEFAULT_EPS, DEFAULT_DELTA, DEFAULT_L = 0.25, 0.1, 60
-TARGET_SHAPE = (2000, 1500)  # issue 3: at eps 0.25, l 60, delta 0.1 on a real ~2,000 x 1,500 pair
+TARGET_SHAPE = (2000, 1500)  # target: at eps 0.25, l 60, delta 0.1 on a real ~2,000 x 1,500 pair
 TARGET_RATIO = 0.25  # ... the block-wise join costs at most this fraction of the bare matrix
-EXAMPLE_PAIR = ("02_06", "02_08")  # the issue's example pair
+EXAMPLE_PAIR = ("02_06", "02_08")  # the example pair
 CROP_SOURCE = ("01_01", "02_08")  # a long trial cropped to 2,000 frames x a 1,500-frame trial
 
 
@@ -384,7 +384,7 @@ def bench_all_pairs(seqs, summaries, pairs, eps, delta, l, method, repeats, fail
 # --------------------------------------------------------------------------------------------
 def print_header(args, machine, seqs, load_s, warm_s, n_pairs_all):
     print("=" * 100)
-    print("WTSJ block-wise join benchmark (issue 3; paper Sec. V, VI-C, Fig. 16 and 18)")
+    print("WTSJ block-wise join benchmark (paper Sec. V, VI-C, Fig. 16 and 18)")
     print("=" * 100)
     print_machine(machine)
     lengths = sorted(len(F) for F in seqs.values())
@@ -512,7 +512,7 @@ def print_grid(grid, summ_res, deltas, epsilons, n_pairs, delta0, eps0):
 
 
 def print_targets(targets, eps, delta, l):
-    section(f"3. Target (issue 3): eps {eps}, l {l}, delta {delta}, real ~{TARGET_SHAPE[0]:,} x "
+    section(f"3. Target: eps {eps}, l {l}, delta {delta}, real ~{TARGET_SHAPE[0]:,} x "
             f"{TARGET_SHAPE[1]:,} pairs, median ms of interleaved repeats",
             ["bare = sqrt(max(|p|^2 + |q|^2 - 2 P @ Q.T, 0)) float64 with BLAS; gemm = P @ Q.T float64;",
              "bw = block-wise join_sequences with precomputed summaries (summarize time listed apart);",
@@ -705,7 +705,7 @@ def plot(path: Path, grid, summ_res, all_per, deltas, epsilons, delta0, eps0, n_
 # --------------------------------------------------------------------------------------------
 def parse_args(argv=None):
     ap = argparse.ArgumentParser(
-        description="Benchmark of the block-wise join (issue 3) on real CMU features: block-wise vs "
+        description="Benchmark of the block-wise join on real CMU features: block-wise vs "
                     "pair-wise over eps and delta, the ~2,000 x 1,500 target, all library pairs. "
                     "Prints figures; exits non-zero only if block-wise and pair-wise rows differ.")
     ap.add_argument("--quick", action="store_true",
@@ -751,7 +751,7 @@ def parse_args(argv=None):
             or args.all_repeats < 0:
         ap.error("pairs and repeats must be >= 1 (--all-repeats >= 0)")
     if DEFAULT_EPS not in args.eps or DEFAULT_DELTA not in args.deltas:
-        ap.error(f"--eps must include {DEFAULT_EPS} and --deltas {DEFAULT_DELTA} (the issue's setting)")
+        ap.error(f"--eps must include {DEFAULT_EPS} and --deltas {DEFAULT_DELTA} (the target's setting)")
     if args.l < 1:
         ap.error("l must be >= 1")
     args.eps = sorted(set(args.eps))
@@ -784,7 +784,7 @@ def main(argv=None) -> int:
     targets = [("closest real pair", tp, tq, seqs[tp], seqs[tq])]
     ea, eb = EXAMPLE_PAIR
     if ea in seqs and eb in seqs and (ea, eb) != (tp, tq):
-        targets.append(("issue's example pair", ea, eb, seqs[ea], seqs[eb]))
+        targets.append(("example pair", ea, eb, seqs[ea], seqs[eb]))
     ca, cb = CROP_SOURCE
     if ca in seqs and cb in seqs and len(seqs[ca]) > TARGET_SHAPE[0]:
         targets.append((f"{ca} cropped to {TARGET_SHAPE[0]}", f"{ca}[:{TARGET_SHAPE[0]}]", cb,
