@@ -16,8 +16,10 @@ INSTALL_REQUIRES = [
     "pyarrow==26.0.1",
     "pandas==2.3.3",
     "deltalake==1.7.0",
-    "duckdb==2.0.1",
 ]
+# Used by the tests and the README's query examples, not by the package.
+EXTRAS_REQUIRE = {"test": ["pytest==9.2.0", "hypothesis==6.173.2", "duckdb==2.0.1", "nbclient==0.11.0",
+                           "ipykernel==7.4.0"]}
 
 setup(
     name="wtsj-on-spark",
@@ -28,5 +30,6 @@ setup(
     python_requires=">=3.11,<3.12",
     packages=find_packages(include=["wtsj_core", "wtsj_core.*", "jobs", "jobs.*"]),
     install_requires=INSTALL_REQUIRES,
+    extras_require=EXTRAS_REQUIRE,
     entry_points={"console_scripts": ["wtsj=jobs.cli:main"]},
 )
