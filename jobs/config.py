@@ -43,6 +43,14 @@ class SparkConfig:
 
 
 @dataclass(frozen=True)
+class RunsConfig:
+    """How runs share a results folder."""
+
+    lease_timeout: float  # seconds without a lease renewal after which a run counts as dead
+    wait: float  # seconds a run waits for a live run to finish before giving up
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole validated configuration."""
 
@@ -51,6 +59,7 @@ class Config:
     spark: SparkConfig
     library: Path
     out: Path
+    runs: RunsConfig = RunsConfig(600.0, 0.0)
 
 
 _SCHEMA = {
@@ -58,6 +67,7 @@ _SCHEMA = {
     "grid": {"dims": (int,), "seed": (int,)},
     "paths": {"library": (str,), "out": (str,)},
     "spark": {"master": (str,), "partitions": (int,), "conf": (dict,)},
+    "runs": {"lease_timeout": (int, float), "wait": (int, float)},
 }
 _MAX_GRID_DIMS = 6
 
@@ -71,7 +81,7 @@ def load_config(path: str | Path | None = None, **overrides) -> Config:
         TOML file; default ``conf/default.toml``.
     **overrides
         ``eps``, ``l``, ``delta``, ``method``, ``dims``, ``library``, ``out``, ``master``,
-        ``partitions``; None means "keep the file's".
+        ``partitions``, ``lease_timeout``, ``wait``; None means "keep the file's".
 
     Returns
     -------
@@ -136,6 +146,11 @@ def _build(flat: dict, path: Path) -> Config:
         raise ConfigError(f"grid.dims must be an integer from 1 to {_MAX_GRID_DIMS}, got {dims!r}")
     if isinstance(partitions, bool) or not isinstance(partitions, int) or partitions < 0:
         raise ConfigError(f"spark.partitions must be an integer >= 0, got {partitions!r}")
+    lease_timeout, wait = flat["lease_timeout"], flat["wait"]
+    if not (isinstance(lease_timeout, (int, float)) and 1 <= lease_timeout < float("inf")):
+        raise ConfigError(f"runs.lease_timeout must be a number of seconds >= 1, got {lease_timeout!r}")
+    if not (isinstance(wait, (int, float)) and 0 <= wait < float("inf")):
+        raise ConfigError(f"runs.wait must be a number of seconds >= 0, got {wait!r}")
     for key, value in flat["conf"].items():
         if isinstance(value, dict) or isinstance(value, list):
             raise ConfigError(f"spark.conf.{key} must be a string, number or boolean")
@@ -147,4 +162,5 @@ def _build(flat: dict, path: Path) -> Config:
         SparkConfig(str(flat["master"]), int(partitions), dict(flat["conf"])),
         resolve(flat["library"]),
         resolve(flat["out"]),
+        RunsConfig(float(lease_timeout), float(wait)),
     )
