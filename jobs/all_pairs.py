@@ -16,11 +16,9 @@ from pathlib import Path
 if __package__ in (None, ""):  # launched as a file by spark-submit
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from jobs.cli.errors import EXIT_FAILED, EXIT_OK  # noqa: E402
+from jobs.cli.errors import EXIT_BUSY, EXIT_FAILED, EXIT_OK, one_line  # noqa: E402
 from jobs.config import Config, ConfigError, load_config  # noqa: E402
-from jobs.pipeline import tables  # noqa: E402
 from jobs.pipeline.run import run_all_pairs  # noqa: E402
-from jobs.pipeline.runs import params_condition  # noqa: E402
 from wtsj_core.join import METHODS  # noqa: E402
 
 __all__ = ["add_arguments", "build_parser", "main", "print_connections", "run_all_pairs", "run_from_args"]
@@ -46,34 +44,40 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--delta", type=float, help="block radius (config join.delta)")
     parser.add_argument("--method", choices=sorted(METHODS), help="refinement (config join.method)")
     parser.add_argument("--partitions", type=int, help="tasks of the join stage (config spark.partitions)")
+    parser.add_argument("--wait", type=float, metavar="SECONDS",
+                        help="wait this long for a live run on the same --out to finish (config runs.wait; "
+                             "default: exit 75 at once)")
 
 
-def print_connections(spark, config: Config, limit_per_pair: int = 3) -> None:
+def print_connections(config: Config, limit_per_pair: int = 3) -> None:
     """Print, per connectable pair, its longest connections under the config's parameters."""
-    from pyspark.sql import Window
-    from pyspark.sql import functions as F
+    from jobs.results import library_connections, resolve_run
 
-    from jobs.pipeline.schemas import CONNECTIONS
-
-    conns = tables.read_table(spark, str(config.out), "connections", CONNECTIONS).where(params_condition(config.join))
-    ranked = conns.withColumn(
-        "rank", F.row_number().over(Window.partitionBy("seq_a", "seq_b").orderBy(F.desc("score"), "a_start"))
-    )
-    counts = {(r.seq_a, r.seq_b): r["count"] for r in conns.groupBy("seq_a", "seq_b").count().collect()}
-    rows = ranked.where(F.col("rank") <= limit_per_pair).orderBy("seq_a", "seq_b", "rank").collect()
-    last = None
-    for r in rows:
-        if (r.seq_a, r.seq_b) != last:
-            last = (r.seq_a, r.seq_b)
-            print(f"{r.seq_a} x {r.seq_b}: {counts[last]} maximal connection(s); longest:")
-        print(f"  {r.seq_a}[{r.a_start}:{r.a_end}] ~ {r.seq_b}[{r.b_start}:{r.b_end}]  "
-              f"score {r.score}  time scale {r.time_scale:.3f}")
+    j = config.join
+    params = resolve_run(config.out, j.eps, j.l, j.delta)
+    conns = library_connections(config.out, params)
+    conns = conns.assign(neg_score=-conns.score).sort_values(["seq_a", "seq_b", "neg_score", "a_start"], kind="stable")
+    for (a, b), group in conns.groupby(["seq_a", "seq_b"], sort=True):
+        print(f"{a} x {b}: {len(group)} maximal connection(s); longest:")
+        for r in group.head(limit_per_pair).itertuples():
+            print(f"  {a}[{r.a_start}:{r.a_end}] ~ {b}[{r.b_start}:{r.b_end}]  "
+                  f"score {r.score}  time scale {r.time_scale:.3f}")
 
 
 def run_from_args(args, show_connections: bool = False) -> int:
-    """Load the config from parsed arguments, run the job, print the summary; return exit status."""
+    """Load the config from parsed arguments, run the job, print the summary; return exit status.
+
+    Returns
+    -------
+    int
+        :data:`jobs.cli.errors.EXIT_OK` when the run finished (or had nothing new),
+        :data:`jobs.cli.errors.EXIT_BUSY` when another live run holds the results folder,
+        :data:`jobs.cli.errors.EXIT_FAILED` for anything else (one line on stderr says what).
+    """
     import os
 
+    from jobs.folder_format import FolderFormatError
+    from jobs.pipeline.lease import LeaseBusy, read_holder
     from jobs.session import EnvironmentProblem, build_session
 
     try:
@@ -81,22 +85,55 @@ def run_from_args(args, show_connections: bool = False) -> int:
             args.config, eps=args.eps, l=args.l, delta=args.delta, method=args.method,
             library=args.library.resolve() if args.library else None,
             out=args.out.resolve() if args.out else None,
-            master=args.master, partitions=args.partitions,
+            master=args.master, partitions=args.partitions, wait=args.wait,
         )
         if not Path(config.library).is_dir():
             raise ConfigError(f"library folder not found: {config.library}")
+        holder = read_holder(config.out) if config.runs.wait == 0 else None
+        if holder is not None and holder.age <= config.runs.lease_timeout:  # busy: no Spark start needed
+            raise LeaseBusy(f"{config.out} is busy: {holder.describe()} holds its lease")
         under_submit = "PYSPARK_GATEWAY_PORT" in os.environ and not args.master
         spark = build_session(None if under_submit else config.spark.master, conf=config.spark.conf)
+    except LeaseBusy as exc:
+        return _busy(exc)
     except (ConfigError, EnvironmentProblem, ValueError) as exc:
-        print(f"wtsj: {exc}", file=sys.stderr)
+        print(f"wtsj: {one_line(exc)}", file=sys.stderr)
         return EXIT_FAILED
     print(f"library {config.library} -> {config.out}; eps {config.join.eps}, l {config.join.l}, "
           f"delta {config.join.delta}, method {config.join.method}")
-    summary = run_all_pairs(spark, config, partitions=config.spark.partitions or None)
+    try:
+        summary = run_all_pairs(spark, config, partitions=config.spark.partitions or None)
+    except LeaseBusy as exc:
+        return _busy(exc)
+    except FolderFormatError as exc:
+        print(f"wtsj: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except Exception as exc:  # noqa: BLE001  (one line for the user; the run rolled itself back)
+        print(f"wtsj: the run failed: {failure_line(exc)}; nothing it wrote is visible to readers "
+              f"(fix the cause and run again)", file=sys.stderr)
+        return EXIT_FAILED
     print("\n".join(summary.lines()))
-    if show_connections:
-        print_connections(spark, config)
+    if show_connections and summary.status in ("done", "nothing new"):
+        print_connections(config)
     return EXIT_OK
+
+
+def _busy(exc) -> int:
+    print(f"wtsj: {exc}; not started (exit {EXIT_BUSY}: try again later, or pass --wait SECONDS)", file=sys.stderr)
+    return EXIT_BUSY
+
+
+def failure_line(exc: BaseException) -> str:
+    """One line for an exception, Spark's included (the Java exception's first line, not its trace)."""
+    java = getattr(exc, "java_exception", None)
+    if java is not None:
+        try:
+            return one_line(Exception(str(java.toString()).splitlines()[0]))
+        except Exception:  # noqa: BLE001  (the gateway may be gone)
+            pass
+    text = str(exc).strip().splitlines()
+    first = next((line for line in text if line.strip()), type(exc).__name__)
+    return f"{type(exc).__name__}: {first.strip()}"[:500]
 
 
 def main(argv: list[str] | None = None) -> int:

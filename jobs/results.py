@@ -1,9 +1,18 @@
 """Reading a results folder without Spark: tables, finished runs, sequences, connection rows.
 
 Every read goes through the Delta log with delta-rs (``deltalake``), so files that a later commit
-removed are never seen. Only rows of runs with status ``done`` count: a run that died part-way
-may have committed connections before it was rolled back. Serving (queries, the online index)
-and the plots read the tables through this module only.
+removed are never seen. What a reader sees is decided by the ``runs`` log, read first:
+
+* a row counts only if its run is *done* (a ``done`` row and no ``aborted`` row): a run that died
+  or failed part-way may have committed rows before it was rolled back;
+* a sequence's *current* version is its latest version written by a done run; a file that changed
+  is ingested again under the next version, a deleted file gets a ``removed`` version;
+* a connection counts only if both its sequences are at the versions it was joined at.
+
+So a run's whole change (new, changed and removed files with their connections) becomes visible
+at once, when its ``done`` row is committed: no reader ever sees both the old and the new
+connections of a changed file, or neither. Serving (queries, the online index) and the plots read
+the tables through this module only.
 """
 from __future__ import annotations
 
@@ -14,6 +23,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from jobs.folder_format import FolderFormatError, check_folder
+from jobs.pipeline.schemas import RUN_ABORTED, RUN_DONE, STATUS_OK, STATUS_REMOVED
 from wtsj_core import score_and_time_scale
 
 # Query-side connection rows: the query's interval, the other sequence's, score and time scale.
@@ -22,6 +33,87 @@ ROW_COLUMNS = ["seq", "query_start", "query_end", "seq_start", "seq_end", "score
 
 class QueryError(Exception):
     """A query cannot be answered (no results, unknown sequence, no such run); one-line message."""
+
+
+@dataclass(frozen=True)
+class LibraryState:
+    """Which runs count and which version of each sequence is current.
+
+    Attributes
+    ----------
+    done_runs : frozenset of str
+        Runs with a ``done`` row and no ``aborted`` row.
+    current : pandas.DataFrame
+        Indexed by ``seq_id``: ``version``, ``status``, ``error`` of each sequence's current version.
+    """
+
+    done_runs: frozenset
+    current: pd.DataFrame
+
+    def current_ok(self) -> dict[str, int]:
+        """``seq_id -> version`` of the sequences whose current version parsed (status ok)."""
+        ok = self.current[self.current.status == STATUS_OK]
+        return {str(k): int(v) for k, v in ok.version.items()}
+
+
+def done_run_ids(runs: pd.DataFrame) -> frozenset:
+    """Return the runs that count: a ``done`` row and no ``aborted`` row in the ``runs`` log.
+
+    Parameters
+    ----------
+    runs : pandas.DataFrame
+        ``run_id`` and ``status`` columns of the ``runs`` table.
+
+    Returns
+    -------
+    frozenset of str
+    """
+    done = set(runs.run_id[runs.status == RUN_DONE])
+    return frozenset(done - set(runs.run_id[runs.status == RUN_ABORTED]))
+
+
+def current_versions(rows: pd.DataFrame, valid_runs) -> pd.DataFrame:
+    """Each sequence's latest version among rows written by ``valid_runs``.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        At least ``seq_id``, ``version``, ``run_id`` columns of the ``sequences`` table.
+    valid_runs : collection of str
+        Runs whose rows count.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The winning rows, indexed by ``seq_id`` (sorted).
+    """
+    valid = rows[rows.run_id.isin(list(valid_runs))]
+    latest = valid.sort_values(["seq_id", "version"], kind="stable").drop_duplicates("seq_id", keep="last")
+    return latest.set_index("seq_id").sort_index()
+
+
+def library_state(out) -> LibraryState:
+    """Read the runs log and the sequences' versions: what a reader of ``out`` sees now.
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+
+    Returns
+    -------
+    LibraryState
+    """
+    return _state_at(out, done_run_ids(read_table(out, "runs", columns=["run_id", "status"])))
+
+
+def _state_at(out, done: frozenset) -> LibraryState:
+    if not done or not has_table(out, "sequences"):
+        return LibraryState(done, pd.DataFrame({c: pd.Series(dtype=object) for c in ("version", "status", "error")},
+                                               index=pd.Index([], name="seq_id")))
+    rows = read_table(out, "sequences", columns=["seq_id", "version", "status", "error", "run_id"],
+                      filters=[("run_id", "in", sorted(done))])
+    return LibraryState(done, current_versions(rows, done)[["version", "status", "error"]])
 
 
 @dataclass(frozen=True)
@@ -37,7 +129,9 @@ class RunParams:
     eps, l, delta, method
         Join parameters.
     projection : numpy.ndarray or None
-        ``(grid_dims, d)`` orthonormal rows of the grid of run ``run_id``.
+        ``(grid_dims, d)`` orthonormal rows of the grid of the latest of those runs that built one.
+    state : LibraryState or None
+        The runs and sequence versions the answer is read at (None for an in-memory library).
     """
 
     run_id: str
@@ -47,6 +141,7 @@ class RunParams:
     delta: float
     method: str
     projection: np.ndarray | None
+    state: LibraryState | None = None
 
     def label(self) -> str:
         """Describe the parameter set.
@@ -81,9 +176,19 @@ def delta_table(out, name: str):
     from deltalake import DeltaTable
 
     path = Path(out) / name
-    if not (path / "_delta_log").is_dir():
-        raise QueryError(f"{out} has no {name} table: not a results folder of `wtsj all-pairs`")
+    if not has_table(out, name):
+        raise QueryError(f"{out} has no {name} table yet: no run has written it (run `wtsj all-pairs`)")
     return DeltaTable(str(path))
+
+
+def has_table(out, name: str) -> bool:
+    """True if ``out/name`` is a Delta table with at least one commit.
+
+    A folder whose first append was killed holds data files, perhaps an empty ``_delta_log``, and
+    no commit: no table yet.
+    """
+    log = Path(out) / name / "_delta_log"
+    return log.is_dir() and any(log.glob("*.json"))
 
 
 def read_arrow(out, name: str, columns=None, filters=None):
@@ -155,8 +260,12 @@ def check_results_folder(out) -> Path:
     out = Path(out)
     if not out.is_dir():
         raise QueryError(f"results folder not found: {out} (run `wtsj all-pairs --out {out}` first)")
+    try:
+        check_folder(out)
+    except FolderFormatError as exc:
+        raise QueryError(str(exc)) from None
     if not (out / "runs" / "_delta_log").is_dir():
-        raise QueryError(f"{out} has no runs table: not a results folder of `wtsj all-pairs`")
+        raise QueryError(f"{out} holds no run yet: run `wtsj all-pairs --out {out}` first")
     return out
 
 
@@ -181,7 +290,8 @@ def resolve_run(out, eps=None, l=None, delta=None) -> RunParams:
     """
     out = check_results_folder(out)
     runs = read_table(out, "runs")
-    done = runs[runs.status == "done"].copy()
+    done_ids = done_run_ids(runs)
+    done = runs[(runs.status == RUN_DONE) & runs.run_id.isin(list(done_ids))].copy()
     if done.empty:
         raise QueryError(f"{out} holds no finished run (status 'done'); run `wtsj all-pairs` first")
     done["order"] = list(zip(done.finished_at.fillna(done.started_at), done.run_id))
@@ -201,11 +311,14 @@ def resolve_run(out, eps=None, l=None, delta=None) -> RunParams:
     latest = done[match].iloc[-1]
     same = done[(done.eps == latest.eps) & (done.l == latest.l) & (done.delta == latest.delta)]
     projection = None
-    if latest.projection is not None and len(latest.projection):
-        projection = np.asarray(latest.projection, dtype=np.float64).reshape(int(latest.grid_dims), -1)
+    gridded = same[[p is not None and len(p) > 0 for p in same.projection]]
+    if len(gridded):
+        last = gridded.iloc[-1]
+        projection = np.asarray(last.projection, dtype=np.float64).reshape(int(last.grid_dims), -1)
+    state = _state_at(out, done_ids)
     return RunParams(
         run_id=str(latest.run_id), run_ids=tuple(same.run_id), eps=float(latest.eps), l=int(latest.l),
-        delta=float(latest.delta), method=str(latest.method), projection=projection,
+        delta=float(latest.delta), method=str(latest.method), projection=projection, state=state,
     )
 
 
@@ -225,6 +338,30 @@ def runs_filter(params: RunParams) -> list[tuple]:
             ("run_id", "in", list(params.run_ids))]
 
 
+def _state(out, params: RunParams) -> LibraryState:
+    return params.state if params.state is not None else library_state(out)
+
+
+def library_versions(out, params: RunParams) -> dict[str, int]:
+    """Return the sequences joined under ``params`` at their current versions.
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+    params : RunParams
+
+    Returns
+    -------
+    dict
+        ``seq_id -> version`` of the library a query is answered against (sorted by id).
+    """
+    current = _state(out, params).current_ok()
+    joined = read_table(out, "joined", columns=["seq_id", "version"], filters=runs_filter(params))
+    marked = {(str(s), int(v)) for s, v in zip(joined.seq_id, joined.version)}
+    return {s: v for s, v in sorted(current.items()) if (s, v) in marked}
+
+
 def library_ids(out, params: RunParams) -> list[str]:
     """Return the sequences joined under ``params`` (the library a query is answered against).
 
@@ -237,10 +374,9 @@ def library_ids(out, params: RunParams) -> list[str]:
     Returns
     -------
     list of str
-        Sorted sequence ids.
+        Sorted sequence ids (current versions joined by a done run of ``params``).
     """
-    joined = read_table(out, "joined", columns=["seq_id"], filters=runs_filter(params))
-    return sorted(set(joined.seq_id))
+    return list(library_versions(out, params))
 
 
 def check_sequence_id(out, seq_id: str, params: RunParams, library: list[str] | None = None) -> None:
@@ -259,17 +395,20 @@ def check_sequence_id(out, seq_id: str, params: RunParams, library: list[str] | 
     library = library_ids(out, params) if library is None else library
     if seq_id in library:
         return
-    rows = read_table(out, "sequences", columns=["seq_id", "status", "error"], filters=[("seq_id", "=", seq_id)])
-    if len(rows) and (rows.status != "ok").all():
-        raise QueryError(f"sequence {seq_id!r} could not be read when ingested: {rows.error.iloc[0]}")
-    if len(rows):
+    current = _state(out, params).current
+    if seq_id in current.index:
+        row = current.loc[seq_id]
+        if row.status == STATUS_REMOVED:
+            raise QueryError(f"sequence {seq_id!r} was removed from the library (its file is gone)")
+        if row.status != STATUS_OK:
+            raise QueryError(f"sequence {seq_id!r} could not be read when ingested: {row.error}")
         raise QueryError(f"sequence {seq_id!r} was not joined under {params.label()}")
     close = difflib.get_close_matches(seq_id, library, n=3)
     hint = f"; did you mean {', '.join(close)}?" if close else ""
     raise QueryError(f"unknown sequence {seq_id!r} in {out} ({len(library)} sequences{hint})")
 
 
-def load_features(out, seq_ids=None) -> dict[str, np.ndarray]:
+def load_features(out, seq_ids=None, *, versions: dict | None = None, runs=None) -> dict[str, np.ndarray]:
     """Read feature matrices from the ``sequences`` table (status ok only).
 
     Parameters
@@ -277,30 +416,37 @@ def load_features(out, seq_ids=None) -> dict[str, np.ndarray]:
     out : str or Path
         Results folder.
     seq_ids : iterable of str, optional
-        Sequences to read (default: every ok sequence).
+        Sequences to read (default: every sequence of ``versions``, or every current ok sequence).
+    versions : dict, optional
+        ``seq_id -> version`` to read (default: the current versions).
+    runs : collection of str, optional
+        Runs whose rows count (default: the done runs). The job passes its own run as well.
 
     Returns
     -------
     dict
-        ``seq_id -> (n_frames, dim) float32`` (first row kept if an id occurs twice).
+        ``seq_id -> (n_frames, dim) float32``.
     """
     import pyarrow.compute as pc
 
-    condition = [("status", "=", "ok")]
-    if seq_ids is not None:
-        seq_ids = sorted(set(seq_ids))
-        if not seq_ids:
-            return {}
-        condition.append(("seq_id", "in", seq_ids))
-    table = read_arrow(out, "sequences", columns=["seq_id", "n_frames", "dim", "features"], filters=condition)
+    if versions is None or runs is None:
+        state = library_state(out)
+        versions = state.current_ok() if versions is None else versions
+        runs = state.done_runs if runs is None else runs
+    wanted = sorted(set(versions) if seq_ids is None else set(seq_ids) & set(versions))
+    if not wanted or not runs:
+        return {}
+    condition = [("status", "=", STATUS_OK), ("seq_id", "in", wanted), ("run_id", "in", sorted(runs))]
+    table = read_arrow(out, "sequences", columns=["seq_id", "version", "n_frames", "dim", "features"],
+                       filters=condition)
     features = {}
     for batch in table.to_batches():
         values = pc.list_flatten(batch.column("features")).to_numpy(zero_copy_only=False).astype(np.float32, copy=False)
         offset = 0
-        for seq_id, n, d in zip(batch.column("seq_id").to_pylist(), batch.column("n_frames").to_pylist(),
-                                batch.column("dim").to_pylist()):
+        for seq_id, version, n, d in zip(batch.column("seq_id").to_pylist(), batch.column("version").to_pylist(),
+                                         batch.column("n_frames").to_pylist(), batch.column("dim").to_pylist()):
             size = int(n) * int(d)
-            if seq_id not in features:
+            if versions.get(seq_id) == version:
                 features[seq_id] = values[offset : offset + size].reshape(int(n), int(d))
             offset += size
     return features
@@ -374,6 +520,15 @@ def pair_connections(out, a: str, b: str, params: RunParams) -> np.ndarray:
     return rows[["query_start", "query_end", "seq_start", "seq_end"]].to_numpy(dtype=np.int64).reshape(-1, 4)
 
 
+def _current_connections(conns: pd.DataFrame, out, params: RunParams) -> pd.DataFrame:
+    # A connection counts only while both its sequences are at the versions it was joined at.
+    current = library_versions(out, params)
+    ver_a = conns.seq_a.map(current)
+    ver_b = conns.seq_b.map(current)
+    keep = (ver_a == conns.ver_a) & (ver_b == conns.ver_b)
+    return conns[keep.to_numpy(dtype=bool)].reset_index(drop=True)
+
+
 def sequence_rows(out, seq_id: str, params: RunParams) -> pd.DataFrame:
     """Every connection of ``seq_id`` under ``params``, oriented from its side.
 
@@ -391,13 +546,14 @@ def sequence_rows(out, seq_id: str, params: RunParams) -> pd.DataFrame:
         Columns :data:`ROW_COLUMNS` (see :func:`oriented_rows`).
     """
     runs = runs_filter(params)
-    conns = read_table(out, "connections", columns=["seq_a", "seq_b", "a_start", "a_end", "b_start", "b_end"],
+    conns = read_table(out, "connections",
+                       columns=["seq_a", "ver_a", "seq_b", "ver_b", "a_start", "a_end", "b_start", "b_end"],
                        filters=[runs + [("seq_a", "=", seq_id)], runs + [("seq_b", "=", seq_id)]])
-    return oriented_rows(conns, seq_id)
+    return oriented_rows(_current_connections(conns, out, params), seq_id)
 
 
 def library_connections(out, params: RunParams) -> pd.DataFrame:
-    """All connections rows of one parameter set (done runs only).
+    """The connections of one parameter set a reader sees (done runs, current versions).
 
     Parameters
     ----------
@@ -410,5 +566,7 @@ def library_connections(out, params: RunParams) -> pd.DataFrame:
     pandas.DataFrame
         ``seq_a, seq_b, a_start, a_end, b_start, b_end, score, time_scale``.
     """
-    return read_table(out, "connections", columns=["seq_a", "seq_b", "a_start", "a_end", "b_start", "b_end",
-                                                   "score", "time_scale"], filters=runs_filter(params))
+    conns = read_table(out, "connections", columns=["seq_a", "ver_a", "seq_b", "ver_b", "a_start", "a_end",
+                                                    "b_start", "b_end", "score", "time_scale"],
+                       filters=runs_filter(params))
+    return _current_connections(conns, out, params).drop(columns=["ver_a", "ver_b"])

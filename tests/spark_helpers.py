@@ -43,11 +43,29 @@ def expected_connections(features: dict, eps, l, pairs=None) -> set[tuple]:
     return rows
 
 
+CONNECTION_KEY = ["seq_a", "seq_b", "a_start", "a_end", "b_start", "b_end", "score"]
+
+
 def job_connections(spark, out, eps=0.25, l=60, delta=0.1) -> list[tuple]:
-    """Connections rows of ``out`` for one parameter set, as tuples (duplicates kept)."""
+    """The connections a reader of ``out`` sees for one parameter set, as tuples (duplicates kept).
+
+    Read through :mod:`jobs.results` (done runs, current versions); [] if no run finished yet.
+    """
+    from jobs.results import QueryError, library_connections, resolve_run
+
+    try:
+        params = resolve_run(out, eps, l, delta)
+    except QueryError:
+        return []
+    conns = library_connections(out, params)
+    return [tuple(int(v) if k > 1 else v for k, v in enumerate(r)) for r in conns[CONNECTION_KEY].itertuples(index=False)]
+
+
+def raw_connections(spark, out, eps=0.25, l=60, delta=0.1) -> list[tuple]:
+    """Every row of the ``connections`` table for one parameter set, counted or not (Spark read)."""
     df = spark.read.format("delta").load(str(Path(out) / "connections"))
     df = df.where(f"eps = {eps!r} AND l = {l} AND delta = {delta!r}")
-    return [tuple(r) for r in df.select("seq_a", "seq_b", "a_start", "a_end", "b_start", "b_end", "score").collect()]
+    return [tuple(r) for r in df.select(*CONNECTION_KEY).collect()]
 
 
 def write_walk_library(folder: Path, n: int, seed: int = 0, length=(300, 600)) -> Path:

@@ -10,7 +10,7 @@ import pytest
 from jobs.pipeline.caching import CacheScope
 from jobs.pipeline.grid_join import fit_block_projection, grid_block_pairs
 from wtsj_core.grid import cell_side, neighbour_cell_pairs
-from jobs.pipeline.schemas import BLOCKS
+from jobs.pipeline.schemas import BLOCKS, column_names
 from wtsj_core import summarize
 from wtsj_core.blockwise import block_threshold
 
@@ -23,8 +23,8 @@ def blocks_frame(refs_by_seq: dict[str, np.ndarray]) -> pd.DataFrame:
     rows = []
     for seq_id, refs in refs_by_seq.items():
         for k, ref in enumerate(refs):
-            rows.append((seq_id, DELTA, k, 2 * k, 2 * k + 1, 2 * k, ref.astype(np.float32).tolist()))
-    return pd.DataFrame(rows, columns=[c.split()[0] for c in BLOCKS.split(", ")])
+            rows.append((seq_id, 1, DELTA, k, 2 * k, 2 * k + 1, 2 * k, ref.astype(np.float32).tolist(), "r0"))
+    return pd.DataFrame(rows, columns=column_names(BLOCKS))
 
 
 def brute_force(refs_by_seq, new=None) -> set:

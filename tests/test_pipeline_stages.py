@@ -11,8 +11,10 @@ The grid join (stage 3) is covered by ``tests/test_grid_join.py``.
 """
 from __future__ import annotations
 
+import hashlib
 import itertools
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -30,11 +32,11 @@ from .naive import naive_join_matrix, naive_l_eps_join, naive_summarize
 from .smooth import plant, random_walk
 
 
-def sequence_row(seq_id: str, features: np.ndarray, run_id: str = "r0") -> tuple:
+def sequence_row(seq_id: str, features: np.ndarray, run_id: str = "r0", version: int = 1) -> tuple:
     """A ``sequences`` row (status ok) holding ``features`` flattened as float32."""
     f = np.asarray(features, dtype=np.float32)
-    return (seq_id, seq_id.split("_", 1)[0], f"/nowhere/{seq_id}.npy", int(f.shape[0]), int(f.shape[1]),
-            f.reshape(-1).tolist(), "ok", None, run_id)
+    return (seq_id, version, seq_id.split("_", 1)[0], f"/nowhere/{seq_id}.npy", 0, 0, None, int(f.shape[0]),
+            int(f.shape[1]), f.reshape(-1).tolist(), "ok", None, run_id)
 
 
 # -- stage 1: ingest ------------------------------------------------------------------------------
@@ -62,7 +64,8 @@ def test_ingest_parses_good_files_exactly_and_turns_bad_files_into_error_rows(sp
         ("walk_nan", "walk", str(tmp_path / "walk_nan.npy")),
         ("02_09", "02", str(trunc_dir / "02_09.amc")),
     ]
-    files_df = spark.createDataFrame(files, "seq_id string, subject string, source string")
+    files_df = spark.createDataFrame([(s, 3, subject, src) for s, subject, src in files],
+                                     "seq_id string, version int, subject string, source string")
     rows = {r.seq_id: r for r in ingest(files_df, "run-7").collect()}
 
     assert sorted(rows) == sorted(f[0] for f in files) and len(rows) == len(files)
@@ -70,7 +73,10 @@ def test_ingest_parses_good_files_exactly_and_turns_bad_files_into_error_rows(sp
     assert expected["02_01"].shape == (SAMPLE_FRAMES["02_01"], 30)
     for seq_id, subject, source in files:
         r = rows[seq_id]
-        assert (r.subject, r.source, r.run_id) == (subject, source, "run-7")
+        assert (r.subject, r.source, r.run_id, r.version) == (subject, source, "run-7", 3)
+        data = Path(source).read_bytes()
+        assert (r.size, r.mtime_ns) == (len(data), Path(source).stat().st_mtime_ns)
+        assert r.sha256 == hashlib.sha256(data).hexdigest()
         if seq_id in expected:
             f = expected[seq_id]
             assert (r.status, r.error, r.n_frames, r.dim) == ("ok", None, f.shape[0], 30)
@@ -89,7 +95,8 @@ def test_summarize_equals_literal_alg5_per_sequence(spark):
     seqs = {f"s{k}": random_walk(rng, n, 30, 0.02).astype(np.float32) for k, n in enumerate((70, 120, 95))}
     df = spark.createDataFrame([sequence_row(s, f) for s, f in seqs.items()], SEQUENCES)
     got = {}
-    for r in summarize_sequences(df, 0.1).collect():
+    for r in summarize_sequences(df, 0.1, "r9").collect():
+        assert (r.version, r.run_id) == (1, "r9")
         got.setdefault(r.seq_id, []).append(r)
 
     assert sorted(got) == sorted(seqs)
@@ -159,11 +166,17 @@ def test_join_candidate_pairs_equals_naive_join_over_every_pair(spark, tmp_path)
     seqs[3] = plant(rng, seqs[0], seqs[3], 60, 1.0, jitter=0.003)
     feats = {f"w_{k}": s.astype(np.float32) for k, s in enumerate(seqs)}
     out = tmp_path / "out"
-    append(spark.createDataFrame([sequence_row(s, f) for s, f in feats.items()], SEQUENCES), str(out), "sequences")
+    # Version 1 of each sequence holds other frames, and a row of another run shadows w_0: the stage
+    # must read exactly the versions and runs it is given.
+    decoys = [sequence_row(s, np.flip(f, axis=0), version=1) for s, f in feats.items()]
+    decoys.append(sequence_row("w_0", feats["w_1"], run_id="zombie", version=2))
+    rows = [sequence_row(s, f, version=2) for s, f in feats.items()] + decoys
+    append(spark.createDataFrame(rows, SEQUENCES), str(out), "sequences")
 
     pairs = list(itertools.combinations(sorted(feats), 2))
     pairs_df = spark.createDataFrame([(a, b, 1) for a, b in pairs], CANDIDATE_PAIRS)
-    got_rows = join_candidate_pairs(pairs_df, str(out), eps, l, delta, "flood", "r1", 2).collect()
+    versions = dict.fromkeys(feats, 2)
+    got_rows = join_candidate_pairs(pairs_df, str(out), eps, l, delta, "flood", "r1", 2, versions, {"r0"}).collect()
 
     expected = set()
     for a, b in pairs:
@@ -179,4 +192,4 @@ def test_join_candidate_pairs_equals_naive_join_over_every_pair(spark, tmp_path)
         a_len, b_len = r.a_end - r.a_start + 1, r.b_end - r.b_start + 1
         assert r.score == min(a_len, b_len) and r.score >= l
         assert r.time_scale == b_len / a_len
-        assert (r.eps, r.l, r.delta, r.run_id) == (eps, l, delta, "r1")
+        assert (r.eps, r.l, r.delta, r.run_id, r.ver_a, r.ver_b) == (eps, l, delta, "r1", 2, 2)

@@ -174,7 +174,7 @@ def test_unknown_sequence_and_missing_or_foreign_folders_fail_on_one_line(result
     assert "results folder not found" in err
     (tmp_path / "empty").mkdir()
     err = _one_line_failure(cli, "query", "02_01", "--out", tmp_path / "empty")
-    assert "no runs table" in err
+    assert "not a results folder of wtsj all-pairs" in err
     err = _one_line_failure(cli, "query", "--npy", tmp_path / "missing.npy", "--out", results)
     assert "no such file" in err
 

@@ -40,11 +40,11 @@ def test_the_tables_section_has_the_delta_rs_and_duckdb_snippet():
     blocks = section_python_blocks(README.read_text(encoding="utf-8"), "Tables")
     assert blocks, "no ```python block under the README's Tables heading"
     code = "\n".join(blocks)
-    assert "deltalake" in code and "duckdb" in code and "out/connections" in code
+    assert "library_connections" in code and "duckdb" in code and '"out"' in code
 
 
 def test_readme_table_snippets_run_against_real_results(results, sample_expected, tmp_path, monkeypatch, capfd):
-    shutil.copytree(results / "connections", tmp_path / "out" / "connections")
+    shutil.copytree(results, tmp_path / "out")
     monkeypatch.chdir(tmp_path)
     namespace: dict = {"__name__": "__readme__"}
     for k, block in enumerate(section_python_blocks(README.read_text(encoding="utf-8"), "Tables")):

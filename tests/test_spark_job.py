@@ -1,16 +1,9 @@
 """The Spark all-pairs job, run for real in local mode, against the core looped over all pairs."""
 from __future__ import annotations
 
-import os
 import shutil
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import numpy as np
-import pytest
 
 from jobs.pipeline.run import run_all_pairs
 
@@ -20,7 +13,6 @@ from .spark_helpers import (
     write_walk_library,
 )
 
-REPO = Path(__file__).resolve().parents[1]
 
 
 def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_dir, tmp_path):
@@ -94,32 +86,3 @@ def test_malformed_files_become_error_rows_and_the_job_goes_on(spark, tmp_path):
     assert {r.seq_id for r in rows.collect()} == {"02_09", "nan_frames", "wrong_dim"}
     feats = library_features(tmp_path / "lib")
     assert set(job_connections(spark, tmp_path / "out")) == expected_connections(feats, 0.25, 60)
-
-
-def test_a_killed_run_leaves_no_duplicates_or_half_written_rows(spark, tmp_path):
-    lib = write_walk_library(tmp_path / "lib", 4, seed=3)
-    out = tmp_path / "out"
-    marker = tmp_path / "paused"
-    cmd = [sys.executable, "-m", "tests.fault_runner", "--point", "after-connections", "--marker", str(marker),
-           "--library", str(lib), "--out", str(out)]
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
-    try:
-        deadline = time.monotonic() + 300
-        while not marker.exists():
-            assert proc.poll() is None, "the job ended before reaching the pause point"
-            assert time.monotonic() < deadline, "the job never reached the pause point"
-            time.sleep(0.5)
-        assert len(job_connections(spark, out)) > 0  # connections were committed when it died
-    finally:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    summary = run_all_pairs(spark, job_config(lib, out))
-    assert summary.status == "done" and summary.sequences_new == 4
-    rows = job_connections(spark, out)
-    assert len(rows) == len(set(rows))
-    assert set(rows) == expected_connections(library_features(lib), 0.25, 60)
-    log = {}
-    for r in spark.read.format("delta").load(str(out / "runs")).collect():
-        log.setdefault(r.run_id, set()).add(r.status)
-    assert sorted(map(sorted, log.values())) == [["aborted", "started"], ["done", "started"]]

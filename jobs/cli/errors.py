@@ -6,6 +6,7 @@ import sys
 EXIT_OK = 0
 EXIT_FAILED = 1  # the command ran and failed (bad input, missing results, bad config)
 EXIT_USAGE = 2  # wrong options (argparse uses 2 as well)
+EXIT_BUSY = 75  # another live run holds the results folder: try again later (sysexits EX_TEMPFAIL)
 
 
 def one_line(exc: BaseException) -> str:

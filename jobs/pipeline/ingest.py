@@ -1,6 +1,7 @@
 """Stage 1, ingest (map): library files -> the ``sequences`` rows (features, or the error)."""
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -9,7 +10,7 @@ import pandas as pd
 from wtsj_core.feature_file import FEATURE_SUFFIX, read_feature_file
 from wtsj_core.mocap import FEATURE_DIM
 
-from .schemas import SEQUENCES
+from .schemas import SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED, column_names
 
 
 def library_files(library: str | Path) -> list[tuple[str, Path]]:
@@ -42,41 +43,55 @@ def library_files(library: str | Path) -> list[tuple[str, Path]]:
     return sorted(files.items())
 
 
-def list_library(spark, library: str | Path):
-    """List a library's sequences as a DataFrame ``(seq_id, subject, source)``.
-
-    Parameters
-    ----------
-    spark : pyspark.sql.SparkSession
-    library : str or Path
-        Library folder (see :func:`library_files`).
-
-    Returns
-    -------
-    pyspark.sql.DataFrame
-    """
-    rows = [(seq_id, seq_id.split("_", 1)[0], str(path)) for seq_id, path in library_files(library)]
-    return spark.createDataFrame(rows, "seq_id string, subject string, source string")
+def file_stat(path) -> tuple[int, int]:
+    """Return ``(size in bytes, mtime in ns)`` of a file, or ``(-1, -1)`` if it cannot be read."""
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return -1, -1
+    return int(st.st_size), int(st.st_mtime_ns)
 
 
-def load_sequence(seq_id: str, subject: str, source: str, run_id: str) -> dict:
+def file_sha256(path) -> str | None:
+    """Return the SHA-256 hex digest of a file's content, or None if it cannot be read."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                digest.update(chunk)
+    except OSError:
+        return None
+    return digest.hexdigest()
+
+
+def subject_of(seq_id: str) -> str:
+    """The subject of a sequence id: the part before the first ``_`` (CMU ``NN_MM`` naming)."""
+    return seq_id.split("_", 1)[0]
+
+
+def load_sequence(seq_id: str, version: int, subject: str, source: str, run_id: str) -> dict:
     """Parse one file into a ``sequences`` row; a bad file becomes a row with status ``error``.
 
     Parameters
     ----------
     seq_id, subject, source : str
         Identity and path of the file.
+    version : int
+        The sequence version this ingest creates.
     run_id : str
         The run that ingests it.
 
     Returns
     -------
     dict
-        One row of the ``sequences`` schema.
+        One row of the ``sequences`` schema; ``size``, ``mtime_ns`` and ``sha256`` describe the
+        file as it was read (the next run re-ingests it when they change).
     """
     from wtsj_core.mocap import MocapParseError, load_features
 
-    row = {"seq_id": seq_id, "subject": subject, "source": source, "run_id": run_id}
+    size, mtime_ns = file_stat(source)
+    row = {"seq_id": seq_id, "version": int(version), "subject": subject, "source": source, "size": size,
+           "mtime_ns": mtime_ns, "sha256": file_sha256(source), "run_id": run_id}
     try:
         reader = read_feature_file if source.endswith(FEATURE_SUFFIX) else load_features
         features = reader(source)
@@ -89,11 +104,17 @@ def load_sequence(seq_id: str, subject: str, source: str, run_id: str) -> dict:
     n, d = features.shape
     if d != FEATURE_DIM:
         return _error_row(row, f"{Path(source).name}: {d} features per frame, the library uses {FEATURE_DIM}")
-    return row | {"n_frames": n, "dim": d, "features": features.reshape(-1), "status": "ok", "error": None}
+    return row | {"n_frames": n, "dim": d, "features": features.reshape(-1), "status": STATUS_OK, "error": None}
+
+
+def removed_row(seq_id: str, version: int, source: str, run_id: str) -> tuple:
+    """A ``sequences`` row saying that the file of ``seq_id`` is gone from the library."""
+    return (seq_id, int(version), subject_of(seq_id), source, -1, -1, None, 0, 0, None, STATUS_REMOVED,
+            "file removed from the library", run_id)
 
 
 def _error_row(row: dict, reason: str) -> dict:
-    return row | {"n_frames": 0, "dim": 0, "features": None, "status": "error", "error": reason}
+    return row | {"n_frames": 0, "dim": 0, "features": None, "status": STATUS_ERROR, "error": reason}
 
 
 def ingest(files_df, run_id: str):
@@ -102,7 +123,7 @@ def ingest(files_df, run_id: str):
     Parameters
     ----------
     files_df : pyspark.sql.DataFrame
-        ``(seq_id, subject, source)`` as from :func:`list_library`.
+        ``(seq_id, version, subject, source)``: the files to ingest and the version each creates.
     run_id : str
         Recorded on every row.
 
@@ -111,10 +132,11 @@ def ingest(files_df, run_id: str):
     pyspark.sql.DataFrame
         Rows of the ``sequences`` schema; failures have status ``error`` and the reason.
     """
+    columns = column_names(SEQUENCES)
 
     def parse(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
         for batch in batches:
-            rows = [load_sequence(r.seq_id, r.subject, r.source, run_id) for r in batch.itertuples()]
-            yield pd.DataFrame(rows, columns=[c.split()[0] for c in SEQUENCES.split(", ")])
+            rows = [load_sequence(r.seq_id, r.version, r.subject, r.source, run_id) for r in batch.itertuples()]
+            yield pd.DataFrame(rows, columns=columns)
 
     return files_df.repartition(max(1, files_df.rdd.getNumPartitions())).mapInPandas(parse, SEQUENCES)

@@ -17,18 +17,19 @@ from wtsj_core import score_and_time_scale
 from .schemas import CONNECTIONS
 
 
-def _features_of(out: str, seq_ids) -> dict[str, np.ndarray]:
+def _features_of(out: str, seq_ids, versions: dict, runs) -> dict[str, np.ndarray]:
     from jobs.results import load_features
 
     wanted = set(seq_ids)
-    features = load_features(out, wanted)
+    features = load_features(out, wanted, versions=versions, runs=runs)
     missing = wanted - set(features)
     if missing:
         raise RuntimeError(f"sequences missing from {out}/sequences: {sorted(missing)[:5]}")
     return features
 
 
-def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, method: str, run_id: str, partitions: int):
+def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, method: str, run_id: str,
+                         partitions: int, versions: dict, runs):
     """Run the block-wise join on every candidate pair and return ``connections`` rows.
 
     Parameters
@@ -43,6 +44,10 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
         Recorded on every row.
     partitions : int
         Number of tasks (pairs are hash-partitioned by ``seq_a``).
+    versions : dict
+        ``seq_id -> version`` of every sequence a pair may name (recorded as ``ver_a``/``ver_b``).
+    runs : collection of str
+        Runs whose ``sequences`` rows count (the done runs and this one).
 
     Returns
     -------
@@ -52,6 +57,9 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
     from wtsj_core import join_trusted, summarize
     from wtsj_core.validation import check_sequence
 
+    versions = {str(k): int(v) for k, v in versions.items()}
+    runs = sorted(runs)
+
     def join_batches(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
         batches = list(batches)
         if not batches:
@@ -59,7 +67,7 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
         pairs = pd.concat(batches, ignore_index=True)
         if pairs.empty:
             return
-        features = _features_of(out, set(pairs.seq_a) | set(pairs.seq_b))
+        features = _features_of(out, set(pairs.seq_a) | set(pairs.seq_b), versions, runs)
         prepared = {}
 
         def prepare(seq_id):
@@ -74,17 +82,17 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
             (P, sP), (Q, sQ) = prepare(a), prepare(b)
             rows, _ = join_trusted(P, Q, sP, sQ, eps, l, method=method)
             if len(rows):
-                found.append(_rows_frame(a, b, rows, eps, l, delta, run_id))
+                found.append(_rows_frame(a, versions[a], b, versions[b], rows, eps, l, delta, run_id))
         if found:
             yield pd.concat(found, ignore_index=True)
 
     return pairs_df.select("seq_a", "seq_b").repartition(partitions, "seq_a").mapInPandas(join_batches, CONNECTIONS)
 
 
-def _rows_frame(a, b, rows: np.ndarray, eps, l, delta, run_id) -> pd.DataFrame:
+def _rows_frame(a, ver_a, b, ver_b, rows: np.ndarray, eps, l, delta, run_id) -> pd.DataFrame:
     score, time_scale = score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
     return pd.DataFrame({
-        "seq_a": a, "seq_b": b,
+        "seq_a": a, "ver_a": np.int32(ver_a), "seq_b": b, "ver_b": np.int32(ver_b),
         "a_start": rows[:, 0].astype(np.int32), "a_end": rows[:, 1].astype(np.int32),
         "b_start": rows[:, 2].astype(np.int32), "b_end": rows[:, 3].astype(np.int32),
         "score": score.astype(np.int32), "time_scale": time_scale,

@@ -1,36 +1,58 @@
 """One run of the all-pairs job: the stages in order, each a step of its own.
 
-Runs are incremental and idempotent: only sequences not yet joined under the run's (eps, l, delta)
-are joined against all others; every table change is one Delta transaction, and a run that died
-part-way is rolled back (its connections and markers deleted) before the next run starts.
+A run takes the results folder's lease (:mod:`jobs.pipeline.lease`), rolls back the runs that died
+before it, and then:
 
-``checkpoint`` (optional) is called with the name of each stage boundary as the run passes it
-(:data:`CHECKPOINTS`); it costs nothing when not given.
+1. ingests the files that are new, changed (size or mtime differ, then the SHA-256 differs) or
+   fixed, each under the sequence's next version, and records files gone from the library as
+   ``removed`` versions;
+2. summarizes the current versions that have no blocks yet;
+3. to 5. joins every sequence not yet joined at its current version under (eps, l, delta)
+   against all others (grid join, block filter, block-wise join);
+6. marks those sequences joined and appends its ``done`` row.
+
+Nothing a run writes counts until its ``done`` row is committed (see :mod:`jobs.results`), so a
+run that dies anywhere leaves nothing visible; the next run marks it ``aborted`` (which is the whole
+roll-back for readers), and the next run that finishes deletes the rows aborted runs left. A run
+that fails with an exception rolls itself back the same way before it raises.
+
+``checkpoint`` (optional) is called with the name of each point the run passes
+(:data:`CHECKPOINTS`): stage boundaries and both sides of every Delta append. It costs nothing
+when not given; the tests use it to kill the job at each point.
 """
 from __future__ import annotations
 
 import time
 import uuid
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
-from pathlib import Path
+
+from jobs.folder_format import claim_folder
+from jobs.results import current_versions, done_run_ids
 
 from . import tables
 from .caching import CacheScope
-from .runs import RunSummary, params_condition, recover_incomplete_runs, run_row
-from .schemas import BLOCKS, JOINED, SEQUENCES
+from .lease import Lease, LeaseBusy, acquire
+from .runs import RunSummary, dead_runs, mark_aborted, purge_aborted_rows, read_run_log, run_row
+from .schemas import BLOCKS, JOINED, SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED
 
-CHECKPOINTS = ("after-ingest", "after-summarize", "after-grid", "after-filter", "after-connections", "after-joined")
+# Appended tables in run order (the 'runs' log twice: the 'started' and the 'done' row).
+APPENDS = ("runs", "sequences", "blocks", "connections", "joined")
+CHECKPOINTS = (
+    ("after-recovery", "after-ingest", "after-summarize", "after-grid", "after-filter", "after-join")
+    + tuple(f"{side}-append:{table}" for table in APPENDS for side in ("before", "after"))
+)
 
 
 @dataclass
 class _Library:
-    """What the ingest step learned: every listed id, the ok ones, the new ones, their frames."""
+    """The run's view of the library after ingest: current ok versions, what is new, frame counts."""
 
-    ok_ids: list
-    new_ids: list
-    frames: dict
+    versions: dict  # seq_id -> current version (status ok)
+    new_ids: list  # ok sequences not joined at their current version under the run's parameters
+    frames: dict  # seq_id -> frames
+    valid_runs: set = field(default_factory=set)  # runs whose rows count for this run
 
 
 def new_run_id() -> str:
@@ -38,8 +60,38 @@ def new_run_id() -> str:
     return datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%S") + "-" + uuid.uuid4().hex[:8]
 
 
+class _Run:
+    """The state one run carries through its steps: session, config, summary, lease, checkpoints."""
+
+    def __init__(self, spark, config, summary: RunSummary, lease: Lease, checkpoint, cache: CacheScope, log):
+        self.spark, self.config, self.summary, self.lease, self.cache, self.log = (
+            spark, config, summary, lease, cache, log)
+        self.out = str(config.out)
+        self._checkpoint = checkpoint
+        self.begun = False  # its 'started' row is committed
+        self.finished = False  # its 'done' row is committed
+
+    @property
+    def run_id(self) -> str:
+        return self.summary.run_id
+
+    def passed(self, point: str) -> None:
+        # Every checkpoint first checks the lease: a run taken for dead stops before its next commit.
+        self.lease.check()
+        self.reached(point)
+
+    def reached(self, point: str) -> None:
+        if self._checkpoint is not None:
+            self._checkpoint(point)
+
+    def append(self, df, table: str) -> None:
+        self.passed(f"before-append:{table}")
+        tables.append(df, self.out, table)
+        self.passed(f"after-append:{table}")
+
+
 def run_all_pairs(spark, config, *, partitions: int | None = None, log=print,
-                  checkpoint: Callable[[str], None] | None = None) -> RunSummary:
+                  checkpoint: Callable[[str], None] | None = None, wait: float | None = None) -> RunSummary:
     """Run the job once over ``config.library`` into ``config.out``.
 
     Parameters
@@ -52,138 +104,297 @@ def run_all_pairs(spark, config, *, partitions: int | None = None, log=print,
     log : callable
         Receives progress lines.
     checkpoint : callable, optional
-        Called with each stage boundary's name (:data:`CHECKPOINTS`) as the run passes it.
+        Called with each point's name (:data:`CHECKPOINTS`) as the run passes it.
+    wait : float, optional
+        Seconds to wait for a live run holding the folder (default ``config.runs.wait``).
 
     Returns
     -------
     RunSummary
+
+    Raises
+    ------
+    jobs.pipeline.lease.LeaseBusy
+        Another live run holds the results folder.
+    jobs.folder_format.FolderFormatError
+        The results folder belongs to another tool or format version.
     """
     started = time.perf_counter()
-    passed = checkpoint or (lambda point: None)
-    out = str(config.out)
-    Path(out).mkdir(parents=True, exist_ok=True)
-    rolled_back = recover_incomplete_runs(spark, out)
-    if rolled_back:
-        log(f"rolled back unfinished runs: {', '.join(rolled_back)}")
+    claim_folder(config.out)
     summary = RunSummary(new_run_id())
+    wait = config.runs.wait if wait is None else wait
+    try:
+        lease = acquire(config.out, summary.run_id, config.runs.lease_timeout)
+    except LeaseBusy as busy:
+        if wait <= 0:
+            raise
+        log(f"waiting up to {wait:g} s: {busy}")
+        lease = acquire(config.out, summary.run_id, config.runs.lease_timeout, wait=wait)
+    if lease.broke is not None:
+        log(f"took over the lease of {lease.broke.describe()}: it counts as dead")
     partitions = partitions or 4 * spark.sparkContext.defaultParallelism
-
-    library = _ingest_step(spark, config, summary)
-    passed("after-ingest")
-    if not library.new_ids:
-        summary.status = "nothing new"
-        summary.seconds = time.perf_counter() - started
-        return summary
-    tables.append(run_row(spark, config, summary), out, "runs")
-    with CacheScope() as cache:
-        blocks = _summarize_step(spark, config, library)
-        passed("after-summarize")
-        projection, pairs = _grid_step(spark, config, library, blocks, summary, cache)
-        passed("after-grid")
-        survivors = _filter_step(config, pairs, summary, cache)
-        passed("after-filter")
-        _join_step(spark, config, survivors, summary, partitions, cache)
-        passed("after-connections")
-        _mark_joined_step(spark, config, library, summary)
-        passed("after-joined")
-    summary.status = "done"
+    with lease.start_renewing(), CacheScope() as cache:
+        run = _Run(spark, config, summary, lease, checkpoint, cache, log)
+        try:
+            _run_steps(run, partitions)
+        except Exception:
+            # A failure rolls the run back at once. An interrupt or exit (BaseException) leaves it
+            # as a kill would: invisible to readers, rolled back by the next run.
+            if run.begun and not run.finished:
+                _roll_back_self(run)
+            raise
     summary.seconds = time.perf_counter() - started
-    tables.append(run_row(spark, config, summary, projection), out, "runs")
     return summary
 
 
-def _statuses(spark, out) -> dict[str, tuple]:
-    """``seq_id -> (status, error, n_frames)`` of every ingested file."""
-    rows = tables.read_table(spark, out, "sequences", SEQUENCES).select("seq_id", "status", "error", "n_frames")
-    return {r.seq_id: (r.status, r.error, r.n_frames) for r in rows.collect()}
+def _run_steps(run: _Run, partitions: int) -> None:
+    _recovery_step(run)
+    run.passed("after-recovery")
+    plan = _plan_step(run)
+    if plan is None:
+        run.summary.status = "nothing new"
+        return
+    run.begun = True  # from here on a failure rolls the run back (its rows may be committed)
+    run.append(run_row(run.spark, run.config, run.summary), "runs")
+    library = _ingest_step(run, *plan)
+    run.passed("after-ingest")
+    projection = None
+    if library.new_ids:
+        blocks = _summarize_step(run, library)
+        run.passed("after-summarize")
+        projection, pairs = _grid_step(run, library, blocks)
+        run.passed("after-grid")
+        survivors = _filter_step(run, pairs)
+        run.passed("after-filter")
+        _join_step(run, library, survivors, partitions)
+        run.passed("after-join")
+        _mark_joined_step(run, library)
+    run.summary.status = "done"
+    run.passed("before-append:runs")
+    tables.append(run_row(run.spark, run.config, run.summary, projection), run.out, "runs")
+    run.finished = True  # committed: the run's rows count from now on
+    run.reached("after-append:runs")
+    _purge_step(run)
 
 
-def _ingest_step(spark, config, summary: RunSummary) -> _Library:
-    # Ingest the files the sequences table does not know yet (set logic on the driver: the
-    # library listing and the ids/statuses are small).
+def _roll_back_self(run: _Run) -> None:
+    # Best effort: if this fails too (the disk is full, say), the next run rolls this one back.
+    try:
+        mark_aborted(run.spark, run.out, [run.run_id])
+        run.summary.status = "aborted"
+        purge_aborted_rows(run.spark, run.out)
+    except Exception as exc:  # noqa: BLE001  (the original failure is the one to report)
+        run.log(f"run {run.run_id} could not roll itself back ({type(exc).__name__}); the next run will")
+
+
+def _recovery_step(run: _Run) -> None:
+    # This run holds the lease, so every other run without an end is dead.
+    dead = dead_runs(read_run_log(run.out))
+    if dead:
+        mark_aborted(run.spark, run.out, dead, append=run.append)
+        run.log(f"rolled back unfinished runs: {', '.join(dead)}")
+
+
+def _purge_step(run: _Run) -> None:
+    # After the done row: delete what aborted runs left (invisible to readers either way).
+    purged = purge_aborted_rows(run.spark, run.out)
+    if purged:
+        run.log(f"deleted the rows of aborted runs from {', '.join(purged)}")
+
+
+_STATE_COLUMNS = ["seq_id", "version", "status", "error", "source", "size", "mtime_ns", "sha256", "n_frames",
+                  "run_id"]
+
+
+def _sequence_rows(out):
+    return tables.read_metadata(out, "sequences", _STATE_COLUMNS)
+
+
+def _plan_step(run: _Run):
+    # What this run must do, decided on the driver (the listing and the version rows are small).
+    from .ingest import file_stat, library_files
+
+    done = done_run_ids(read_run_log(run.out))
+    rows = _sequence_rows(run.out)
+    current = current_versions(rows, done)
+    listed = {seq_id: str(path) for seq_id, path in library_files(run.config.library)}
+    stats = {seq_id: file_stat(path) for seq_id, path in listed.items()}
+    to_ingest, removed = plan_ingest(listed, stats, current, rows)
+    if not to_ingest and not removed:
+        ok = current[current.status == STATUS_OK]
+        marks = _joined_marks(run, done)
+        unjoined = [s for s, v in ok.version.items() if (s, int(v)) not in marks]
+        if not unjoined:
+            errors = current[current.status == STATUS_ERROR]
+            run.summary.errors = [f"{s}: {e}" for s, e in zip(errors.index, errors.error)]
+            run.summary.sequences_error = len(errors)
+            run.summary.sequences_total = len(ok)
+            return None
+    return done, current, to_ingest, removed
+
+
+def _joined_marks(run: _Run, valid_runs) -> set:
+    j = run.config.join
+    if not valid_runs:
+        return set()
+    marks = tables.read_metadata(run.out, "joined", ["seq_id", "version"], filters=[
+        ("eps", "=", j.eps), ("l", "=", j.l), ("delta", "=", j.delta), ("run_id", "in", sorted(valid_runs))])
+    return {(str(s), int(v)) for s, v in zip(marks.seq_id, marks.version)}
+
+
+def plan_ingest(listed: dict, stats: dict, current, rows) -> tuple[list, list]:
+    """Decide which files to ingest and which sequences are gone.
+
+    Parameters
+    ----------
+    listed : dict
+        ``seq_id -> source path`` of the library as listed now.
+    stats : dict
+        ``seq_id -> (size, mtime_ns)`` of each listed file.
+    current : pandas.DataFrame
+        Current versions (indexed by ``seq_id``; ``version``, ``status``, ``source``, ``size``,
+        ``mtime_ns``, ``sha256``), from :func:`jobs.results.current_versions`.
+    rows : pandas.DataFrame
+        Every ``sequences`` row (``seq_id``, ``version``), to number new versions past all of them.
+
+    Returns
+    -------
+    tuple
+        ``(to_ingest, removed)``: ``(seq_id, version, subject, source)`` per file to ingest (new,
+        changed content, moved, or back after removal) and ``(seq_id, version, source)`` per
+        sequence whose file is gone.
+    """
+    from .ingest import file_sha256, subject_of
+
+    last = rows.groupby("seq_id").version.max().to_dict() if len(rows) else {}
+    for seq_id, version in current.version.items():
+        last[seq_id] = max(int(version), int(last.get(seq_id, 0)))
+    to_ingest, removed = [], []
+    for seq_id in sorted(listed):
+        source = listed[seq_id]
+        if seq_id in current.index:
+            row = current.loc[seq_id]
+            if row.status != STATUS_REMOVED and row.source == source:
+                if (int(row["size"]), int(row.mtime_ns)) == tuple(stats[seq_id]):
+                    continue  # unchanged: same size and mtime
+                if row.sha256 is not None and file_sha256(source) == row.sha256:
+                    continue  # touched, same content
+        to_ingest.append((seq_id, int(last.get(seq_id, 0)) + 1, subject_of(seq_id), source))
+    for seq_id in sorted(set(current.index) - set(listed)):
+        row = current.loc[seq_id]
+        if row.status != STATUS_REMOVED:
+            removed.append((seq_id, int(last.get(seq_id, 0)) + 1, row.source))
+    return to_ingest, removed
+
+
+def _ingest_step(run: _Run, done, current, to_ingest, removed) -> _Library:
+    import pandas as pd
+
+    from .ingest import ingest, removed_row
+
+    frames = []
+    if to_ingest:
+        files = run.spark.createDataFrame(to_ingest, "seq_id string, version int, subject string, source string")
+        frames.append(ingest(files, run.run_id))
+    if removed:
+        gone = [removed_row(s, v, src, run.run_id) for s, v, src in removed]
+        frames.append(run.spark.createDataFrame(gone, SEQUENCES))
+    if frames:
+        run.append(frames[0] if len(frames) == 1 else frames[0].unionByName(frames[1]), "sequences")
+    valid = set(done) | {run.run_id}
+    columns = ["seq_id", "version", "status", "error", "n_frames", "run_id"]
+    own = tables.read_metadata(run.out, "sequences", columns, filters=[("run_id", "=", run.run_id)])
+    now = current_versions(pd.concat([current.reset_index()[columns], own], ignore_index=True), valid)
+    ok = now[now.status == STATUS_OK]
+    errors = now[now.status == STATUS_ERROR]
+    s = run.summary
+    s.errors = [f"{seq}: {err}" for seq, err in zip(errors.index, errors.error)]
+    s.sequences_error = len(errors)
+    s.sequences_total = len(ok)
+    versions = {str(k): int(v) for k, v in ok.version.items()}
+    marks = _joined_marks(run, done)
+    new_ids = sorted(k for k, v in versions.items() if (k, v) not in marks)
+    s.sequences_new = len(new_ids)
+    old = len(versions) - len(new_ids)
+    s.pairs_considered = len(versions) * (len(versions) - 1) // 2 - old * (old - 1) // 2
+    return _Library(versions, new_ids, {str(k): int(n) for k, n in ok.n_frames.items()}, valid)
+
+
+def _current_rows(run: _Run, df, library: _Library):
+    # Rows of the current versions, written by runs that count.
     from pyspark.sql import functions as F
 
-    from .ingest import ingest, list_library
-
-    out = str(config.out)
-    files = list_library(spark, config.library)
-    listed = {r.seq_id for r in files.select("seq_id").collect()}
-    known = _statuses(spark, out)
-    fresh = sorted(listed - set(known))
-    if fresh:
-        tables.append(ingest(files.where(F.col("seq_id").isin(fresh)), summary.run_id), out, "sequences")
-        known = _statuses(spark, out)
-    ok_ids = sorted(s for s in listed if known[s][0] == "ok")
-    summary.errors = [f"{s}: {known[s][1]}" for s in sorted(listed) if known[s][0] == "error"]
-    summary.sequences_error = len(summary.errors)
-    summary.sequences_total = len(ok_ids)
-    joined = tables.read_table(spark, out, "joined", JOINED).where(params_condition(config.join))
-    done = {r.seq_id for r in joined.select("seq_id").collect()}
-    new_ids = [s for s in ok_ids if s not in done]
-    summary.sequences_new = len(new_ids)
-    old = len(ok_ids) - len(new_ids)
-    summary.pairs_considered = len(ok_ids) * (len(ok_ids) - 1) // 2 - old * (old - 1) // 2
-    return _Library(ok_ids, new_ids, {s: known[s][2] for s in ok_ids})
+    keys = run.spark.createDataFrame(sorted(library.versions.items()), "seq_id string, version int")
+    df = df.where(F.col("run_id").isin(sorted(library.valid_runs)))
+    return df.join(F.broadcast(keys), ["seq_id", "version"], "inner")
 
 
-def _summarize_step(spark, config, library: _Library):
-    # Blocks of every ok sequence, computed once per sequence and delta.
+def _summarize_step(run: _Run, library: _Library):
+    # Blocks of every current ok version, computed once per version and delta.
     from pyspark.sql import functions as F
 
     from .summarize import summarize_sequences
 
-    out, delta = str(config.out), config.join.delta
-    blocks = tables.read_table(spark, out, "blocks", BLOCKS).where(F.col("delta") == delta)
-    have = {r.seq_id for r in blocks.select("seq_id").distinct().collect()}
-    missing = [s for s in library.ok_ids if s not in have]
+    delta = run.config.join.delta
+
+    def current_blocks():
+        blocks = tables.read_table(run.spark, run.out, "blocks", BLOCKS).where(F.col("delta") == delta)
+        return _current_rows(run, blocks, library)
+
+    stored = tables.read_metadata(run.out, "blocks", ["seq_id", "version", "run_id"],
+                                  filters=[("delta", "=", delta), ("block_idx", "=", 0)])
+    have = {s for s, v, r in zip(stored.seq_id, stored.version, stored.run_id)
+            if library.versions.get(s) == v and r in library.valid_runs}
+    missing = sorted(set(library.versions) - have)
     if missing:
-        seqs = tables.read_table(spark, out, "sequences", SEQUENCES).where(F.col("status") == "ok")
-        tables.append(summarize_sequences(seqs.where(F.col("seq_id").isin(missing)), delta), out, "blocks")
-        blocks = tables.read_table(spark, out, "blocks", BLOCKS).where(F.col("delta") == delta)
-    return blocks.where(F.col("seq_id").isin(library.ok_ids))
+        seqs = tables.read_table(run.spark, run.out, "sequences", SEQUENCES).where(F.col("status") == STATUS_OK)
+        seqs = _current_rows(run, seqs.where(F.col("seq_id").isin(missing)), library)
+        run.append(summarize_sequences(seqs, delta, run.run_id), "blocks")
+    return current_blocks()
 
 
-def _grid_step(spark, config, library: _Library, blocks, summary: RunSummary, cache: CacheScope):
+def _grid_step(run: _Run, library: _Library, blocks):
     # Grid-bucketed spatial self-join of block references.
     from .grid_join import fit_block_projection, grid_block_pairs
 
-    j = config.join
+    j = run.config.join
     total_frames = sum(library.frames.values())
-    projection = fit_block_projection(blocks, config.grid.dims, config.grid.seed, expected_rows=total_frames // 8)
-    incremental = len(library.new_ids) < len(library.ok_ids)
-    pairs = grid_block_pairs(spark, blocks, j.eps, j.delta, projection,
-                             library.new_ids if incremental else None, cache=cache)
-    pairs = cache.persist(pairs)
-    summary.pairs_after_grid = pairs.select("seq_a", "seq_b").distinct().count()
+    projection = fit_block_projection(blocks, run.config.grid.dims, run.config.grid.seed,
+                                      expected_rows=total_frames // 8)
+    incremental = len(library.new_ids) < len(library.versions)
+    pairs = grid_block_pairs(run.spark, blocks, j.eps, j.delta, projection,
+                             library.new_ids if incremental else None, cache=run.cache)
+    pairs = run.cache.persist(pairs)
+    run.summary.pairs_after_grid = pairs.select("seq_a", "seq_b").distinct().count()
     return projection, pairs
 
 
-def _filter_step(config, pairs, summary: RunSummary, cache: CacheScope):
+def _filter_step(run: _Run, pairs):
     # The block-level filter per sequence pair.
     from .pair_filter import filter_pairs
 
-    survivors = cache.persist(filter_pairs(pairs, config.join.l))
-    summary.pairs_after_filter = survivors.count()
+    survivors = run.cache.persist(filter_pairs(pairs, run.config.join.l))
+    run.summary.pairs_after_filter = survivors.count()
     return survivors
 
 
-def _join_step(spark, config, survivors, summary: RunSummary, partitions: int, cache: CacheScope) -> None:
+def _join_step(run: _Run, library: _Library, survivors, partitions: int) -> None:
     # The join itself, appended in one transaction.
     from pyspark.sql import functions as F
 
     from .join_pairs import join_candidate_pairs
 
-    j, out = config.join, str(config.out)
-    connections = cache.persist(
-        join_candidate_pairs(survivors, out, j.eps, j.l, j.delta, j.method, summary.run_id, partitions)
-    )
+    j = run.config.join
+    connections = run.cache.persist(join_candidate_pairs(
+        survivors, run.out, j.eps, j.l, j.delta, j.method, run.run_id, partitions, library.versions,
+        library.valid_runs))
     counts = connections.agg(F.count("*").alias("n"), F.countDistinct("seq_a", "seq_b").alias("pairs")).first()
-    summary.connections, summary.connectable_pairs = int(counts.n), int(counts.pairs)
-    tables.append(connections, out, "connections")
+    run.summary.connections, run.summary.connectable_pairs = int(counts.n), int(counts.pairs)
+    run.append(connections, "connections")
 
 
-def _mark_joined_step(spark, config, library: _Library, summary: RunSummary) -> None:
-    # The new sequences are joined under these parameters (one transaction).
-    j = config.join
-    marks = spark.createDataFrame([(s, j.eps, j.l, j.delta, summary.run_id) for s in library.new_ids], JOINED)
-    tables.append(marks, str(config.out), "joined")
+def _mark_joined_step(run: _Run, library: _Library) -> None:
+    # The new sequences are joined at their current versions under these parameters.
+    j = run.config.join
+    marks = [(s, library.versions[s], j.eps, j.l, j.delta, run.run_id) for s in library.new_ids]
+    run.append(run.spark.createDataFrame(marks, JOINED), "joined")

@@ -1,11 +1,11 @@
-"""The append-only ``runs`` log: what one run did, its rows, and the roll-back of runs that died."""
+"""The append-only ``runs`` log: what one run did, its rows, and the roll-back of runs that died or failed."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
 from . import tables
-from .schemas import RUNS
+from .schemas import RUN_ABORTED, RUN_DONE, RUN_STARTED, RUNS
 
 
 @dataclass
@@ -83,10 +83,43 @@ def run_row(spark, config, summary: RunSummary, projection=None):
     return spark.createDataFrame([row], RUNS)
 
 
-def recover_incomplete_runs(spark, out) -> list[str]:
-    """Roll back runs that started but never finished: delete their rows, log them as aborted.
+def read_run_log(out):
+    """The ``run_id``/``status`` columns of the ``runs`` log as pandas (empty if there is none)."""
+    return tables.read_metadata(out, "runs", ["run_id", "status"])
 
-    The ``runs`` table is an append-only log; a run whose only row is 'started' died part-way.
+
+def mark_aborted(spark, out, run_ids, append=None) -> None:
+    """Append an ``aborted`` row for each run: from that commit on, readers ignore the runs' rows.
+
+    This is the whole roll-back as far as readers go: a row counts only if its run is done and not
+    aborted, so even a late ``done`` row of a run that was only frozen changes nothing. The rows
+    themselves are deleted later by :func:`purge_aborted_rows` (hygiene, invisible to readers).
+
+    Parameters
+    ----------
+    spark : pyspark.sql.SparkSession
+    out : str
+        Results folder.
+    run_ids : collection of str
+        Runs to abort.
+    append : callable, optional
+        ``append(df, table)`` to write with (default :func:`jobs.pipeline.tables.append`).
+    """
+    from pyspark.sql import functions as F
+
+    ids = sorted(set(run_ids))
+    if not ids:
+        return
+    append = append or (lambda df, table: tables.append(df, out, table))
+    rows = [(r, RUN_ABORTED, *([None] * 18)) for r in ids]
+    append(spark.createDataFrame(rows, RUNS).withColumn("finished_at", F.current_timestamp()), "runs")
+
+
+def purge_aborted_rows(spark, out) -> list[str]:
+    """Delete the rows that aborted runs left in the tables (one Delta transaction per table).
+
+    Readers never see these rows, so deleting them, or a crash half-way through, changes nothing
+    anybody reads; it only keeps the tables from growing with failed runs.
 
     Parameters
     ----------
@@ -97,21 +130,33 @@ def recover_incomplete_runs(spark, out) -> list[str]:
     Returns
     -------
     list of str
-        The run ids rolled back.
+        The tables that held such rows.
     """
-    from pyspark.sql import functions as F
+    log = read_run_log(out)
+    ids = sorted(set(log.run_id[log.status == RUN_ABORTED]))
+    purged = []
+    if not ids:
+        return purged
+    condition = f"run_id IN ({', '.join(sql_string(r) for r in ids)})"
+    for table in ("sequences", "blocks", "connections", "joined"):
+        if len(tables.read_metadata(out, table, ["run_id"], filters=[("run_id", "in", ids)])):
+            tables.delete_where(spark, out, table, condition)
+            purged.append(table)
+    return purged
 
-    if not tables.is_table(spark, out, "runs"):
-        return []
-    runs = tables.read_table(spark, out, "runs", RUNS)
-    ended = runs.where("status != 'started'").select("run_id")
-    stale_rows = runs.where("status = 'started'").join(ended, "run_id", "left_anti").collect()
-    stale = sorted(r.run_id for r in stale_rows)
-    if stale:
-        ids = ", ".join(sql_string(r) for r in stale)
-        tables.delete_where(spark, out, "connections", f"run_id IN ({ids})")
-        tables.delete_where(spark, out, "joined", f"run_id IN ({ids})")
-        aborted = runs.where(F.col("run_id").isin(stale) & (F.col("status") == "started"))
-        tables.append(aborted.withColumn("status", F.lit("aborted")).withColumn("finished_at", F.current_timestamp()),
-                      out, "runs")
-    return stale
+
+def dead_runs(log) -> list[str]:
+    """Runs with a ``started`` row and neither ``done`` nor ``aborted``: dead, when no one holds the lease.
+
+    Parameters
+    ----------
+    log : pandas.DataFrame
+        ``run_id``/``status`` of the ``runs`` log.
+
+    Returns
+    -------
+    list of str
+        Sorted run ids.
+    """
+    ended = set(log.run_id[log.status.isin([RUN_DONE, RUN_ABORTED])])
+    return sorted(set(log.run_id[log.status == RUN_STARTED]) - ended)

@@ -14,7 +14,7 @@ def features_of(row) -> np.ndarray:
     return np.asarray(row.features, dtype=np.float32).reshape(int(row.n_frames), int(row.dim))
 
 
-def summarize_sequences(sequences_df, delta: float):
+def summarize_sequences(sequences_df, delta: float, run_id: str):
     """Summarize every ok sequence into blocks of radius ``delta``.
 
     Parameters
@@ -23,6 +23,8 @@ def summarize_sequences(sequences_df, delta: float):
         Rows of the ``sequences`` schema with status ``ok``.
     delta : float
         Block radius.
+    run_id : str
+        The run writing the blocks (recorded on every row).
 
     Returns
     -------
@@ -38,11 +40,12 @@ def summarize_sequences(sequences_df, delta: float):
                 s = summarize(features_of(row), delta)
                 cols = s.to_columns()
                 parts.append(pd.DataFrame({
-                    "seq_id": row.seq_id, "delta": delta, "block_idx": cols["block_idx"].astype(np.int32),
+                    "seq_id": row.seq_id, "version": np.int32(row.version), "delta": delta, "block_idx": cols["block_idx"].astype(np.int32),
                     "start": cols["start"].astype(np.int32), "end": cols["end"].astype(np.int32),
                     "ref_index": cols["ref_index"].astype(np.int32), "ref": list(cols["ref"]),
+                    "run_id": run_id,
                 }))
             if parts:
                 yield pd.concat(parts, ignore_index=True)
 
-    return sequences_df.select("seq_id", "n_frames", "dim", "features").mapInPandas(blocks, BLOCKS)
+    return sequences_df.select("seq_id", "version", "n_frames", "dim", "features").mapInPandas(blocks, BLOCKS)

@@ -28,6 +28,38 @@ def read_table(spark, out, name: str, schema: str):
     return spark.createDataFrame([], schema)
 
 
+def read_metadata(out, name: str, columns: list[str], filters=None):
+    """Read a few columns of a table on the driver through delta-rs (no Spark job), as pandas.
+
+    For the job's bookkeeping reads (run log, sequence versions, joined marks): a Spark read of a
+    Delta table costs about a second, delta-rs a few milliseconds.
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+    name : str
+        Table name.
+    columns : list of str
+        Columns to read.
+    filters : list, optional
+        Row filter in disjunctive normal form (see :func:`jobs.results.read_arrow`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Empty (with ``columns``) if the table does not exist yet.
+    """
+    import pandas as pd
+
+    from jobs.results import has_table
+    from jobs.results import read_table as read_delta
+
+    if not has_table(out, name):
+        return pd.DataFrame({c: pd.Series(dtype=object) for c in columns})
+    return read_delta(out, name, columns=columns, filters=filters)
+
+
 def append(df, out, name: str) -> None:
     """Append ``df`` to the Delta table ``out/name`` in one transaction (created if missing)."""
     df.write.format("delta").mode("append").save(table_path(out, name))

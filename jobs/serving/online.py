@@ -34,7 +34,7 @@ import numba
 import numpy as np
 import pandas as pd
 
-from jobs.results import (ROW_COLUMNS, QueryError, RunParams, finish_rows, library_ids, load_features,
+from jobs.results import (ROW_COLUMNS, QueryError, RunParams, finish_rows, library_versions, load_features,
                           read_table, resolve_run)
 from wtsj_core import Summary, join_sequences, summarize
 from wtsj_core.blockwise import block_threshold, matched_blocks_may_connect
@@ -136,12 +136,13 @@ class BlockIndex:
         params = resolve_run(out, eps, l, delta)
         if params.projection is None:
             raise QueryError(f"run {params.run_id} in {out} stored no grid projection")
-        ids = library_ids(out, params)
-        features = load_features(out, ids)
-        missing = sorted(set(ids) - set(features))
+        versions = library_versions(out, params)
+        features = load_features(out, versions=versions, runs=params.state.done_runs)
+        missing = sorted(set(versions) - set(features))
         if missing:
             raise QueryError(f"{out}: sequences table lacks joined sequences {missing[:3]}")
-        return cls(features, _read_summaries(out, features, params.delta), params.projection, params)
+        summaries = _read_summaries(out, features, versions, params.state.done_runs, params.delta)
+        return cls(features, summaries, params.projection, params)
 
     @classmethod
     def from_features(cls, features: dict, eps: float, l: int, delta: float, *, method: str = "flood",
@@ -353,9 +354,11 @@ class BlockIndex:
         return self.query_with_stats(features)[0]
 
 
-def _read_summaries(out, features: dict, delta: float) -> dict:
-    blocks = read_table(out, "blocks", columns=["seq_id", "block_idx", "start", "end", "ref_index"],
-                        filters=[("delta", "=", delta), ("seq_id", "in", sorted(features))])
+def _read_summaries(out, features: dict, versions: dict, runs, delta: float) -> dict:
+    blocks = read_table(out, "blocks", columns=["seq_id", "version", "block_idx", "start", "end", "ref_index"],
+                        filters=[("delta", "=", delta), ("seq_id", "in", sorted(features)),
+                                 ("run_id", "in", sorted(runs))])
+    blocks = blocks[blocks.version.to_numpy() == blocks.seq_id.map(versions).to_numpy()]
     blocks = blocks.drop_duplicates(["seq_id", "block_idx"]).sort_values(["seq_id", "block_idx"], kind="stable")
     summaries = {}
     for seq_id, group in blocks.groupby("seq_id", sort=False):
