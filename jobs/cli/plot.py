@@ -28,7 +28,8 @@ def add_plot_arguments(parser: argparse.ArgumentParser) -> None:
     library = kinds.add_parser("library", help="connections per pair (heat map) and time scales")
     for sub, default in ((pair, "pair.png"), (library, "library.png")):
         add_results_options(sub)
-        sub.add_argument("-o", "--output", type=Path, default=Path(default), metavar="FILE.png", help=f"PNG to write (default {default})")
+        sub.add_argument("-o", "--output", type=Path, default=Path(default), metavar="FILE.png",
+                         help=f"PNG to write (default {default})")
     parser.set_defaults(handler=run_plot)
 
 

@@ -40,7 +40,8 @@ def summarize_sequences(sequences_df, delta: float, run_id: str):
                 s = summarize(features_of(row), delta)
                 cols = s.to_columns()
                 parts.append(pd.DataFrame({
-                    "seq_id": row.seq_id, "version": np.int32(row.version), "delta": delta, "block_idx": cols["block_idx"].astype(np.int32),
+                    "seq_id": row.seq_id, "version": np.int32(row.version), "delta": delta,
+                    "block_idx": cols["block_idx"].astype(np.int32),
                     "start": cols["start"].astype(np.int32), "end": cols["end"].astype(np.int32),
                     "ref_index": cols["ref_index"].astype(np.int32), "ref": list(cols["ref"]),
                     "run_id": run_id,
