@@ -321,12 +321,12 @@ def _ingest_step(run: _Run, done, current, to_ingest, removed) -> _Library:
 
 
 def _current_rows(run: _Run, df, library: _Library):
-    # Rows of the current versions, written by runs that count.
+    # Rows of the current versions, written by runs that count (a plain filter: no join stage).
     from pyspark.sql import functions as F
 
-    keys = run.spark.createDataFrame(sorted(library.versions.items()), "seq_id string, version int")
+    keys = sorted(f"{seq_id}#{version}" for seq_id, version in library.versions.items())
     df = df.where(F.col("run_id").isin(sorted(library.valid_runs)))
-    return df.join(F.broadcast(keys), ["seq_id", "version"], "inner")
+    return df.where(F.concat_ws("#", F.col("seq_id"), F.col("version").cast("string")).isin(keys))
 
 
 def _summarize_step(run: _Run, library: _Library):
