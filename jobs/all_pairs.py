@@ -35,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the all-pairs options to ``parser``."""
+    parser.epilog = (f"exit status: {EXIT_OK} done (or nothing new), {EXIT_FAILED} failed (one line on stderr "
+                     f"says why), 2 wrong options, {EXIT_BUSY} another run holds the results folder (try later)")
     parser.add_argument("--library", type=Path, help="mocap library folder (config paths.library)")
     parser.add_argument("--out", type=Path, help="results folder (config paths.out)")
     parser.add_argument("--config", type=Path, help="TOML config (default: conf/default.toml)")
