@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from wtsj_core import candidate_regions, maximal_connections
-from wtsj_core.maximal import _maximal_pairwise
+from wtsj_core.maximal import maximal_pairwise
 
 from .matrices import random_matrices, structured_matrices
 from .naive import naive_closed_connections, naive_maximal
@@ -87,6 +87,6 @@ def test_maximal_connections_match_pairwise_definition(rows):
 @given(rectangles)
 def test_pairwise_fallback_agrees(rows):
     arr = np.array(sorted(set(rows), key=lambda r: (r[0], r[2], -r[1], -r[3])), dtype=np.int64).reshape(-1, 4)
-    kept = arr[_maximal_pairwise(arr)]
+    kept = arr[maximal_pairwise(arr)]
     expected = naive_maximal(rows)
     assert sorted(map(tuple, kept.tolist())) == sorted(expected)

@@ -7,8 +7,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from wtsj_core import Connection, join_matrix
-from wtsj_core.flooding import _flood_region
-from wtsj_core.skywave import _skywave_region
+from wtsj_core.flooding import flood_region
+from wtsj_core.skywave import skywave_region
 
 from .matrices import band, fed_block, random_matrices, staircase, structured_matrices
 from .naive import naive_join_matrix
@@ -122,7 +122,7 @@ def test_kernels_emit_only_true_closed_l_connections(M, l):
 
     closed = naive_closed_connections(M)
     A = np.ascontiguousarray(M, dtype=np.uint8)
-    for kernel in (_flood_region, _skywave_region):
+    for kernel in (flood_region, skywave_region):
         for row in map(tuple, kernel(A, l)):
             assert row in closed and min(row[1] - row[0], row[3] - row[2]) + 1 >= l
 
@@ -132,7 +132,7 @@ def test_flood_with_narrow_batches_matches_naive(M, l, batch):
     # Narrow batches force many sweeps, so cross-batch dominance pruning is exercised hard.
     from wtsj_core.maximal import maximal_connections
 
-    rows = maximal_connections(_flood_region(np.ascontiguousarray(M, dtype=np.uint8), l, batch))
+    rows = maximal_connections(flood_region(np.ascontiguousarray(M, dtype=np.uint8), l, batch))
     assert list(map(tuple, rows.tolist())) == naive_join_matrix(M, l)
 
 
@@ -140,5 +140,5 @@ def test_flood_with_narrow_batches_matches_naive(M, l, batch):
 def test_flood_with_narrow_batches_on_structures(M, l, batch):
     from wtsj_core.maximal import maximal_connections
 
-    rows = maximal_connections(_flood_region(np.ascontiguousarray(M, dtype=np.uint8), l, batch))
+    rows = maximal_connections(flood_region(np.ascontiguousarray(M, dtype=np.uint8), l, batch))
     assert list(map(tuple, rows.tolist())) == naive_join_matrix(M, l)

@@ -59,7 +59,24 @@ def _lowest_bit(x):
 
 
 @numba.njit(cache=True)
-def _flood_region(A, l, batch=_BATCH):
+def flood_region(A, l, batch=_BATCH):
+    """Flooding refinement (bit-parallel Alg. 2) of one region; the unchecked kernel of ``join_matrix``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        C-contiguous uint8 0/1 matching matrix of the region (not checked).
+    l : int
+        Minimum score, ``>= 1``.
+    batch : int
+        Open nodes flooded together (at most 64, one bit each).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k, 4)`` int64 closed l-connections ``(p_start, p_end, q_start, q_end)`` in region
+        coordinates, a superset of the maximal ones (see :func:`wtsj_core.maximal_connections`).
+    """
     h, w = A.shape
     max_row, max_col = _reach_bounds(A)
     opens = _startable_open_nodes(A, l, max_row, max_col)

@@ -13,15 +13,15 @@ import numpy as np
 from .blockwise import block_matching_matrix, block_regions, region_matrix
 from .connection import Connection, connections_from_array
 from .filtering import _candidate_regions, _sorted_regions, whole_matrix_region
-from .flooding import _flood_region
+from .flooding import flood_region
 from .matching import matching_matrix_trusted
 from .maximal import maximal_connections
-from .skywave import _skywave_region
+from .skywave import skywave_region
 from .stats import JoinStats
 from .summary import Summary, check_summary, summarize
 from .validation import check_delta, check_eps, check_l, check_matrix, check_pair
 
-METHODS = {"flood": _flood_region, "skywave": _skywave_region}
+METHODS = {"flood": flood_region, "skywave": skywave_region}
 _EMPTY = np.empty((0, 4), dtype=np.int64)
 
 

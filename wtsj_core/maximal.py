@@ -42,8 +42,21 @@ def _maximal_fenwick(rows, q_rank, p_rank, nx, ny):
 
 
 @numba.njit(cache=True)
-def _maximal_pairwise(rows):
-    # Fallback: compare each row with the maximal rows found so far (they come earlier).
+def maximal_pairwise(rows):
+    """Mark the maximal rows of sorted connections by pairwise comparison (the O(k^2) fallback).
+
+    Parameters
+    ----------
+    rows : numpy.ndarray
+        ``(k, 4)`` int64 ``(p_start, p_end, q_start, q_end)`` in the order
+        :func:`maximal_connections` sorts them (a dominating row comes before the rows it dominates).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k,)`` bool: True for rows no earlier kept row dominates.
+    """
+    # Compare each row with the maximal rows found so far (they come earlier).
     k = rows.shape[0]
     keep = np.zeros(k, dtype=np.bool_)
     kept = np.empty(k, dtype=np.int64)
@@ -90,7 +103,7 @@ def maximal_connections(rows) -> np.ndarray:
     if nx * ny <= _FENWICK_CELL_LIMIT:
         keep = _maximal_fenwick(rows, q_rank.astype(np.int64), p_rank.astype(np.int64), nx, ny)
     else:
-        keep = _maximal_pairwise(rows)
+        keep = maximal_pairwise(rows)
     kept = rows[keep]
     final = np.lexsort((kept[:, 3], kept[:, 1], kept[:, 2], kept[:, 0]))
     return kept[final]

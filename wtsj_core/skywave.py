@@ -29,7 +29,21 @@ def _trimmed(pool_i, pool_j, start, length, limit_i, limit_j):
 
 
 @numba.njit(cache=True)
-def _skywave_region(A, l):
+def skywave_region(A, l):
+    """Skywave refinement (Alg. 3) of one region; the unchecked kernel of ``join_matrix``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        C-contiguous uint8 0/1 matching matrix of the region (not checked).
+    l : int
+        Minimum score, ``>= 1``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k, 4)`` int64 closed l-connections in region coordinates, as :func:`flood_region`.
+    """
     h, w = A.shape
     max_row, max_col = _reach_bounds(A)
     out = np.empty((16, 4), dtype=np.int64)
