@@ -268,7 +268,7 @@ def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None) -> Path:
     library = library_ids(out, params)
     for seq_id in (a, b):
         check_sequence_id(out, seq_id, params, library)
-    features = load_features(out, [a, b])
+    features = load_features(out, [a, b], versions=params.library, runs=params.state.done_runs)
     fig = pair_figure(features[a], features[b], params.eps, params.l, pair_connections(out, a, b, params), (a, b))
     return _save(fig, path)
 

@@ -17,7 +17,7 @@ the tables through this module only.
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -132,6 +132,9 @@ class RunParams:
         ``(grid_dims, d)`` orthonormal rows of the grid of the latest of those runs that built one.
     state : LibraryState or None
         The runs and sequence versions the answer is read at (None for an in-memory library).
+    library : dict or None
+        ``seq_id -> version`` joined under these parameters at the current versions (read once by
+        :func:`resolve_run`, so every read of one query sees the same library).
     """
 
     run_id: str
@@ -142,6 +145,7 @@ class RunParams:
     method: str
     projection: np.ndarray | None
     state: LibraryState | None = None
+    library: dict | None = None
 
     def label(self) -> str:
         """Describe the parameter set.
@@ -315,11 +319,11 @@ def resolve_run(out, eps=None, l=None, delta=None) -> RunParams:
     if len(gridded):
         last = gridded.iloc[-1]
         projection = np.asarray(last.projection, dtype=np.float64).reshape(int(last.grid_dims), -1)
-    state = _state_at(out, done_ids)
-    return RunParams(
+    params = RunParams(
         run_id=str(latest.run_id), run_ids=tuple(same.run_id), eps=float(latest.eps), l=int(latest.l),
-        delta=float(latest.delta), method=str(latest.method), projection=projection, state=state,
+        delta=float(latest.delta), method=str(latest.method), projection=projection, state=_state_at(out, done_ids),
     )
+    return replace(params, library=library_versions(out, params))
 
 
 def runs_filter(params: RunParams) -> list[tuple]:
@@ -356,6 +360,8 @@ def library_versions(out, params: RunParams) -> dict[str, int]:
     dict
         ``seq_id -> version`` of the library a query is answered against (sorted by id).
     """
+    if params.library is not None:
+        return dict(params.library)
     current = _state(out, params).current_ok()
     joined = read_table(out, "joined", columns=["seq_id", "version"], filters=runs_filter(params))
     marked = {(str(s), int(v)) for s, v in zip(joined.seq_id, joined.version)}

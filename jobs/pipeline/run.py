@@ -220,9 +220,9 @@ def _plan_step(run: _Run):
     listed = {seq_id: str(path) for seq_id, path in library_files(run.config.library)}
     stats = {seq_id: file_stat(path) for seq_id, path in listed.items()}
     to_ingest, removed = plan_ingest(listed, stats, current, rows)
+    marks = _joined_marks(run, done)
     if not to_ingest and not removed:
         ok = current[current.status == STATUS_OK]
-        marks = _joined_marks(run, done)
         unjoined = [s for s, v in ok.version.items() if (s, int(v)) not in marks]
         if not unjoined:
             errors = current[current.status == STATUS_ERROR]
@@ -230,7 +230,7 @@ def _plan_step(run: _Run):
             run.summary.sequences_error = len(errors)
             run.summary.sequences_total = len(ok)
             return None
-    return done, current, to_ingest, removed
+    return done, current, marks, to_ingest, removed
 
 
 def _joined_marks(run: _Run, valid_runs) -> set:
@@ -287,7 +287,7 @@ def plan_ingest(listed: dict, stats: dict, current, rows) -> tuple[list, list]:
     return to_ingest, removed
 
 
-def _ingest_step(run: _Run, done, current, to_ingest, removed) -> _Library:
+def _ingest_step(run: _Run, done, current, marks, to_ingest, removed) -> _Library:
     import pandas as pd
 
     from .ingest import ingest, removed_row
@@ -312,7 +312,6 @@ def _ingest_step(run: _Run, done, current, to_ingest, removed) -> _Library:
     s.sequences_error = len(errors)
     s.sequences_total = len(ok)
     versions = {str(k): int(v) for k, v in ok.version.items()}
-    marks = _joined_marks(run, done)
     new_ids = sorted(k for k, v in versions.items() if (k, v) not in marks)
     s.sequences_new = len(new_ids)
     old = len(versions) - len(new_ids)
