@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from wtsj_core.mocap import BODY_POINTS, Motion, Skeleton
+from wtsj_core.mocap import RIGS, Motion, Skeleton
 from wtsj_core.mocap.kinematics import forward_kinematics_with_rotations, rest_positions
 
 REPO = Path(__file__).resolve().parents[1]
@@ -44,7 +44,7 @@ STANDING = {
     "lelbow": (0.8, 2.5, 0.0), "relbow": (-0.8, 2.5, 0.0),
     "lwrist": (0.8, 1.5, 0.0), "rwrist": (-0.8, 1.5, 0.0),
 }
-_ASF_NAMES = {point: names[0] for point, names in BODY_POINTS.items()}
+_ASF_NAMES = RIGS["cmu-asf"]
 
 
 def pose_motion(*poses: dict[str, tuple[float, float, float]], scale: float = 1.0) -> Motion:

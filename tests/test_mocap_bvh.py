@@ -146,7 +146,9 @@ def test_more_frame_lines_than_declared(tmp_path):
                                           "more frame lines than 'Frames: 3'")
 
 
-def test_missing_body_point_names_the_point(tmp_path):
+def test_missing_body_point_names_the_points_and_the_joints(tmp_path):
     motion = read_bvh(_write(tmp_path, TINY_BVH))
-    with pytest.raises(MocapParseError, match="no joint for body point 'lhip'"):
+    with pytest.raises(MocapParseError, match=r"no joint for body points lhip \(LeftUpLeg\), ") as info:
         geometric_features(motion)
+    assert "Joints in the file: Hips, Arm, Arm_End." in info.value.reason
+    assert "[skeleton.joints] or --joint-map" in info.value.reason

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wtsj_core.mocap import (MocapParseError, find_skeleton, geometric_features, iter_library,
-                             load_features, load_motion, read_asf)
+                             load_features, read_motion, read_asf)
 from wtsj_core.mocap.amc import read_amc_channels
 
 from .mocap_helpers import REPO, SAMPLE, SAMPLE_FRAMES
@@ -30,7 +30,7 @@ def test_whole_shared_library_ingests_cleanly(cmu_dir):
     total = 0
     for _, path in iter_library(cmu_dir):
         skeleton = read_asf(find_skeleton(path))
-        motion = load_motion(path)
+        motion = read_motion(path)
         features = geometric_features(motion)
         assert features.shape == (motion.n_frames, 30) and features.dtype == np.float32
         assert np.isfinite(features).all() and features.min() >= 0.0 and features.max() <= 1.0
@@ -88,7 +88,7 @@ def test_skeleton_lookup_falls_back_to_the_only_asf(tmp_path, subject02):
         load_features(tmp_path / "02_03.amc")
 
 
-def test_bvh_files_are_listed_and_duplicate_ids_rejected(tmp_path):
+def test_bvh_files_are_listed_and_shared_stems_named_by_path(tmp_path):
     (tmp_path / "a").mkdir()
     (tmp_path / "a" / "05_01.bvh").write_text("HIERARCHY\n")
     (tmp_path / "05_02.AMC").write_text("")
@@ -99,8 +99,11 @@ def test_bvh_files_are_listed_and_duplicate_ids_rejected(tmp_path):
     with pytest.raises(MocapParseError, match="05_01.bvh:"):
         load_features(tmp_path / "a" / "05_01.bvh")
     (tmp_path / "05_01.amc").write_text("")
-    with pytest.raises(ValueError, match="duplicate sequence id '05_01'"):
-        list(iter_library(tmp_path))
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "05_02.bvh").write_text("")
+    listing = list(iter_library(tmp_path))
+    assert [seq_id for seq_id, _ in listing] == ["05_01.amc", "05_02.AMC", "a/05_01.bvh", "b/05_02.bvh"]
+    assert all((tmp_path / seq_id) == path for seq_id, path in listing)
 
 
 def test_missing_library_folder(tmp_path):

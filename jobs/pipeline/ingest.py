@@ -19,28 +19,22 @@ def library_files(library: str | Path) -> list[tuple[str, Path]]:
     Parameters
     ----------
     library : str or Path
-        Folder; motion files are found by :func:`wtsj_core.mocap.iter_library`, ``NAME.npy``
+        Folder; motion files are those of :func:`wtsj_core.mocap.iter_library`, ``NAME.npy``
         files hold an ``(n_frames, 30)`` feature matrix (e.g. a synthetic library).
 
     Returns
     -------
     list of (str, Path)
-        ``(seq_id, path)`` sorted by seq_id; seq_id is the file stem.
-
-    Raises
-    ------
-    ValueError
-        If two files share a seq_id.
+        ``(seq_id, path)`` sorted by seq_id, named by :func:`wtsj_core.mocap.sequence_ids`
+        over all of them: the file stem, or the relative path where several files share a stem.
     """
-    from wtsj_core.mocap import iter_library
+    from wtsj_core.mocap import iter_library, sequence_ids
 
-    files = dict(iter_library(library))
-    for path in sorted(Path(library).rglob("*" + FEATURE_SUFFIX)):
-        if path.stem in files:
-            raise ValueError(f"duplicate sequence id {path.stem!r}: {files[path.stem]} and {path}")
-        if not any(part.startswith(".") for part in path.relative_to(library).parts):
-            files[path.stem] = path
-    return sorted(files.items())
+    library = Path(library)
+    paths = [path for _, path in iter_library(library)]
+    paths += [path for path in sorted(library.rglob("*" + FEATURE_SUFFIX))
+              if path.is_file() and not any(part.startswith(".") for part in path.relative_to(library).parts)]
+    return sorted(sequence_ids(library, paths).items())
 
 
 def file_stat(path) -> tuple[int, int]:

@@ -1,24 +1,29 @@
-"""Motion-capture ingest: CMU ASF/AMC and BVH -> 3-D joint positions -> 30 geometric features.
+"""Motion-capture ingest: CMU ASF/AMC and BVH of common rigs -> joint positions -> 30 features.
 
 Typical use::
 
     from wtsj_core.mocap import iter_library, load_features
     for seq_id, path in iter_library("data/sample"):
-        features = load_features(path)        # (n_frames, 30) float32 in [0, 1]
+        features = load_features(path, frame_rate=120)   # (n_frames, 30) float32 in [0, 1]
 """
 from .amc import CMU_FRAME_RATE, read_amc
 from .asf import read_asf
-from .body import BODY_POINTS, body_unit
+from .body import body_unit
 from .bvh import read_bvh
 from .errors import MocapParseError
 from .features import FEATURE_DIM, FEATURE_NAMES, FEATURES, Feature, geometric_features, raw_features
-from .library import find_skeleton, iter_library, load_features, load_motion
+from .frame_rate import check_frame_rate, resample_motion, resampled_frame_count, source_frames
+from .library import find_skeleton, iter_library, load_features, read_motion, sequence_ids
 from .motion import Motion
+from .orientation import UP_AXES, detect_up_axis
+from .rigs import BODY_POINTS, RIGS, RigError, normalize_joint_name, resolve_body_points
 from .skeleton import Bone, Root, Skeleton, Units
 
 __all__ = [
     "BODY_POINTS", "Bone", "CMU_FRAME_RATE", "FEATURES", "FEATURE_DIM", "FEATURE_NAMES", "Feature",
-    "MocapParseError", "Motion", "Root", "Skeleton", "Units", "body_unit", "find_skeleton",
-    "geometric_features", "iter_library", "load_features", "load_motion", "raw_features",
-    "read_amc", "read_asf", "read_bvh",
+    "MocapParseError", "Motion", "RIGS", "RigError", "Root", "Skeleton", "UP_AXES", "Units", "body_unit",
+    "check_frame_rate", "detect_up_axis", "find_skeleton", "geometric_features", "iter_library",
+    "load_features", "normalize_joint_name", "raw_features", "read_amc", "read_asf", "read_bvh",
+    "read_motion", "resample_motion", "resampled_frame_count", "resolve_body_points", "sequence_ids",
+    "source_frames",
 ]

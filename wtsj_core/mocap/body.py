@@ -1,33 +1,17 @@
-"""Named body points (knee, wrist, ...) found in a ``Motion`` of either joint-naming convention.
+"""Named body points (knee, wrist, ...) found in a ``Motion``, and the body-size unit.
 
-ASF/AMC joints are bone *ends* (joint ``lfemur`` is the knee); BVH joints are bone *starts*
-(``LeftLeg`` is the knee). Both name the same 15 anatomical points used by the features.
+The joint of each point comes from the rig tables of :mod:`wtsj_core.mocap.rigs` (CMU ASF, the
+CMU BVH releases, Unity, Bandai, Mixamo, Character Creator, Unreal) or a user joint map.
 """
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import numpy as np
 
 from .errors import MocapParseError
 from .motion import Motion
-
-# point -> joint names that sit at it: (CMU ASF bone whose far end it is, CMU BVH joint)
-BODY_POINTS: dict[str, tuple[str, ...]] = {
-    "root": ("root", "Hips"),
-    "lhip": ("lhipjoint", "LeftUpLeg"),
-    "rhip": ("rhipjoint", "RightUpLeg"),
-    "lknee": ("lfemur", "LeftLeg"),
-    "rknee": ("rfemur", "RightLeg"),
-    "lankle": ("ltibia", "LeftFoot"),
-    "rankle": ("rtibia", "RightFoot"),
-    "neck": ("thorax", "Neck"),
-    "head": ("upperneck", "Head"),
-    "lshoulder": ("lclavicle", "LeftArm"),
-    "rshoulder": ("rclavicle", "RightArm"),
-    "lelbow": ("lhumerus", "LeftForeArm"),
-    "relbow": ("rhumerus", "RightForeArm"),
-    "lwrist": ("lradius", "LeftHand"),
-    "rwrist": ("rradius", "RightHand"),
-}
+from .rigs import RigError, resolve_body_points
 
 # The body-size unit: the mean rest length of these eight long limb segments.
 LIMB_SEGMENTS = (("lshoulder", "lelbow"), ("lelbow", "lwrist"), ("lhip", "lknee"),
@@ -35,34 +19,31 @@ LIMB_SEGMENTS = (("lshoulder", "lelbow"), ("lelbow", "lwrist"), ("lhip", "lknee"
                  ("rhip", "rknee"), ("rknee", "rankle"))
 
 
-def body_point_indices(motion: Motion) -> dict[str, int]:
+def body_point_indices(motion: Motion, joint_map: Mapping[str, str] | None = None) -> dict[str, int]:
     """Joint index of every body point in ``motion``.
 
     Parameters
     ----------
     motion : Motion
-        A motion with ASF or CMU-BVH joint names.
+        A motion of any rig in :data:`wtsj_core.mocap.rigs.RIGS`.
+    joint_map : mapping of str to str, optional
+        Body point -> joint name, overriding the rigs for those points.
 
     Returns
     -------
     dict of str to int
-        ``BODY_POINTS`` key -> joint index.
+        ``BODY_POINTS`` name -> joint index.
 
     Raises
     ------
     MocapParseError
-        If the skeleton has no joint for some body point.
+        If the skeleton has no joint for some body point: the message names the missing points
+        and lists the file's joint names.
     """
-    names = {name: index for index, name in enumerate(motion.joint_names)}
-    indices = {}
-    for point, candidates in BODY_POINTS.items():
-        found = [names[c] for c in candidates if c in names]
-        if not found:
-            raise MocapParseError(motion.source or "<motion>", 1,
-                                  f"skeleton has no joint for body point {point!r} "
-                                  f"(looked for {', '.join(candidates)})")
-        indices[point] = found[0]
-    return indices
+    try:
+        return resolve_body_points(motion.joint_names, joint_map)[1]
+    except RigError as exc:
+        raise MocapParseError(motion.source or "<motion>", 1, str(exc)) from None
 
 
 def body_unit(motion: Motion, indices: dict[str, int] | None = None) -> float:

@@ -3,10 +3,14 @@
 BVH forward kinematics: joint ``J`` with parent ``P``, rest offset ``o_J`` and local rotation
 ``R_J`` (its rotation channels multiplied left to right in listed order)::
 
-    G_J = G_P @ R_J,    pos_J = pos_P + G_P @ (o_J + t_J)
+    G_J = G_P @ R_J,    pos_J = pos_P + G_P @ t_J
 
-where ``t_J`` are the joint's position channels (the root's give its global position, added to
-its offset). End sites are joints without channels named ``"<parent>_End"``.
+where the local translation ``t_J`` is the rest offset ``o_J`` with each coordinate that has a
+position channel replaced by that channel's value. The root's position channels give its global
+position; a non-root joint's position channels (rigs exported with 6 channels per joint) hold its
+local translation, which equals the offset in a rigid rig. This is how Blender and bvhio read
+them: adding them to the offset would double every bone. End sites are joints without channels
+named ``"<parent>_End"``.
 """
 from __future__ import annotations
 
@@ -231,7 +235,7 @@ def _forward_kinematics(joints: list[_Joint], values: np.ndarray) -> np.ndarray:
         translation = np.tile(joint.offset, (n_frames, 1))
         for axis, letter in enumerate("XYZ"):
             if f"{letter}position" in columns:
-                translation[:, axis] += values[:, columns[f"{letter}position"]]
+                translation[:, axis] = values[:, columns[f"{letter}position"]]
         rotation_channels = [c for c in joint.channels if c.endswith("rotation")]
         # Listed left to right = applied last to first: reverse for euler_rotations.
         angles = np.deg2rad(values[:, [columns[c] for c in reversed(rotation_channels)]])

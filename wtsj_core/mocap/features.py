@@ -12,7 +12,7 @@ Families (``points`` are ``BODY_POINTS`` names or the derived points below):
 - ``distance`` (a, b): ``|a - b|``.
 - ``angle`` (a0, a1, b0, b1): angle between segments a0->a1 and b0->b1, 0..180 degrees.
 - ``plane`` (p, o): signed offset of point p from the plane through o whose normal is the body
-  direction ``normal``: ``up`` (world +Y), ``forward`` (horizontal, perpendicular to the hip
+  direction ``normal``: ``up`` (world +Y; Z-up motions are turned first), ``forward`` (horizontal, perpendicular to the hip
   axis), ``left`` / ``right`` (horizontal hip axis).
 
 Derived points: ``ankle_mid`` (midpoint of the ankles), ``ankle_low`` (the lower ankle in each
@@ -20,6 +20,7 @@ frame), ``above_root`` (root + world up, to measure angles against the vertical)
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,8 +28,9 @@ import numpy as np
 from .body import body_point_indices, body_unit
 from .errors import MocapParseError
 from .motion import Motion
+from .orientation import to_y_up
 
-UP = np.array([0.0, 1.0, 0.0])  # CMU ASF/AMC and BVH: Y is up
+UP = np.array([0.0, 1.0, 0.0])  # the features' frame: Z-up motions are turned into it first
 
 
 @dataclass(frozen=True)
@@ -129,8 +131,7 @@ def _angles_deg(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.degrees(np.arctan2(cross, np.einsum("ij,ij->i", u, v)))
 
 
-def _body_points(motion: Motion) -> dict[str, np.ndarray]:
-    indices = body_point_indices(motion)
+def _body_points(motion: Motion, indices: dict[str, int]) -> dict[str, np.ndarray]:
     points = {name: motion.positions[:, index] for name, index in indices.items()}
     lower_left = points["lankle"][:, 1:2] <= points["rankle"][:, 1:2]
     points["ankle_mid"] = 0.5 * (points["lankle"] + points["rankle"])
@@ -147,22 +148,34 @@ def _body_directions(points: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
             "forward": forward}
 
 
-def raw_features(motion: Motion) -> np.ndarray:
+def raw_features(motion: Motion, *, joint_map: Mapping[str, str] | None = None,
+                 up: str = "auto") -> np.ndarray:
     """The 30 raw measures before normalization.
 
     Parameters
     ----------
     motion : Motion
-        Joint positions with ASF or CMU-BVH joint names.
+        Joint positions of any known rig (:mod:`wtsj_core.mocap.rigs`).
+    joint_map : mapping of str to str, optional
+        Body point -> joint name, for rigs the tables do not know.
+    up : {"auto", "y", "z"}, optional
+        The motion's up axis; ``"auto"`` finds it from where the head is above the pelvis.
 
     Returns
     -------
     ndarray, shape (n_frames, 30), float64
         Column ``k`` is ``FEATURES[k]`` in body units or degrees.
+
+    Raises
+    ------
+    MocapParseError
+        If the skeleton lacks a body point.
     """
-    points = _body_points(motion)
+    indices = body_point_indices(motion, joint_map)
+    motion = to_y_up(motion, up, indices["root"], indices["head"])
+    points = _body_points(motion, indices)
     directions = _body_directions(points)
-    unit = body_unit(motion)
+    unit = body_unit(motion, indices)
     columns = []
     for feature in FEATURES:
         p = [points[name] for name in feature.points]
@@ -193,13 +206,18 @@ def normalize_features(raw: np.ndarray) -> np.ndarray:
     return np.clip((raw - low) / (high - low), 0.0, 1.0).astype(np.float32)
 
 
-def geometric_features(motion: Motion) -> np.ndarray:
+def geometric_features(motion: Motion, *, joint_map: Mapping[str, str] | None = None,
+                       up: str = "auto") -> np.ndarray:
     """The 30 normalized geometric features of every frame.
 
     Parameters
     ----------
     motion : Motion
-        Joint positions with ASF or CMU-BVH joint names (:func:`read_amc`, :func:`read_bvh`).
+        Joint positions of any known rig (:func:`read_amc`, :func:`read_bvh`).
+    joint_map : mapping of str to str, optional
+        Body point -> joint name, for rigs the tables do not know.
+    up : {"auto", "y", "z"}, optional
+        The motion's up axis; ``"auto"`` finds it from where the head is above the pelvis.
 
     Returns
     -------
@@ -213,7 +231,7 @@ def geometric_features(motion: Motion) -> np.ndarray:
         or if the skeleton lacks a body point.
     """
     with np.errstate(over="ignore", invalid="ignore"):  # reported below, with the frame's line
-        raw = raw_features(motion)
+        raw = raw_features(motion, joint_map=joint_map, up=up)
     finite = np.isfinite(raw)
     if not finite.all():
         frame, column = (int(k) for k in np.argwhere(~finite)[0])

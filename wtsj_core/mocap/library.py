@@ -1,7 +1,7 @@
 """A motion library on disk: finding its sequences and loading one as features."""
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from os import PathLike
 from pathlib import Path
 
@@ -11,17 +11,24 @@ from .amc import read_amc
 from .asf import read_asf
 from .bvh import read_bvh
 from .features import geometric_features
+from .frame_rate import resample_motion
 from .motion import Motion
 
 MOTION_SUFFIXES = (".amc", ".bvh")
 
 
 def iter_library(root: str | PathLike[str]) -> Iterator[tuple[str, Path]]:
-    """Every motion file under ``root``, in sorted order.
+    """Every motion file under ``root``, in sorted order of sequence id.
 
-    Works for the CMU tree (``subjects/NN/NN_MM.amc`` beside ``NN.asf``) and for a flat folder;
-    AMC and BVH files are both listed (suffix case-insensitive); hidden files and folders
-    (``.name``) are skipped.
+    Works for the CMU tree (``subjects/NN/NN_MM.amc`` beside ``NN.asf``), flat folders and any
+    nesting; AMC and BVH files are both listed (suffix case-insensitive); hidden files and
+    folders (``.name``) are skipped.
+
+    Sequence ids: a file's id is its stem (``02_07``), unless several files share that stem
+    (``walks/01.bvh`` and ``runs/01.bvh``, or ``02_07.amc`` beside ``02_07.bvh``). Then each of
+    them is named by its path relative to ``root``, with ``/`` separators and its suffix
+    (``walks/01.bvh``, ``runs/01.bvh``). Adding a file whose stem is taken therefore renames the
+    file that had it alone, which the next run records as one removal and one new sequence.
 
     Parameters
     ----------
@@ -31,7 +38,7 @@ def iter_library(root: str | PathLike[str]) -> Iterator[tuple[str, Path]]:
     Yields
     ------
     seq_id : str
-        The file's stem, e.g. ``"02_07"``.
+        As above, e.g. ``"02_07"``.
     path : pathlib.Path
         The motion file.
 
@@ -39,19 +46,42 @@ def iter_library(root: str | PathLike[str]) -> Iterator[tuple[str, Path]]:
     ------
     FileNotFoundError
         If ``root`` is not a folder.
-    ValueError
-        If two files share a sequence id (e.g. ``02_07.amc`` and ``02_07.bvh``).
     """
     root = Path(root)
     if not root.is_dir():
         raise FileNotFoundError(f"motion library folder not found: {root}")
-    files = sorted((path.stem, path) for path in root.rglob("*")
-                   if path.suffix.lower() in MOTION_SUFFIXES and path.is_file()
-                   and not any(part.startswith(".") for part in path.relative_to(root).parts))
-    for (seq_id, path), (next_id, next_path) in zip(files, files[1:]):
-        if seq_id == next_id:
-            raise ValueError(f"duplicate sequence id {seq_id!r}: {path} and {next_path}")
-    yield from files
+    yield from sorted(sequence_ids(root, [
+        path for path in root.rglob("*")
+        if path.suffix.lower() in MOTION_SUFFIXES and path.is_file()
+        and not any(part.startswith(".") for part in path.relative_to(root).parts)]).items())
+
+
+def sequence_ids(root: str | PathLike[str], paths) -> dict[str, Path]:
+    """Name library files by the rule of :func:`iter_library` (stem, or relative path if shared).
+
+    Parameters
+    ----------
+    root : str or path-like
+        The library folder the paths are under.
+    paths : iterable of path-like
+        Files of the library.
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        Sequence id -> file.
+    """
+    root = Path(root)
+    by_stem: dict[str, list[Path]] = {}
+    for path in map(Path, paths):
+        by_stem.setdefault(path.stem, []).append(path)
+    ids = {}
+    for stem, shared in by_stem.items():
+        if len(shared) == 1:
+            ids[stem] = shared[0]
+        else:
+            ids.update((path.relative_to(root).as_posix(), path) for path in shared)
+    return ids
 
 
 def find_skeleton(amc_path: str | PathLike[str]) -> Path:
@@ -84,36 +114,53 @@ def find_skeleton(amc_path: str | PathLike[str]) -> Path:
     raise FileNotFoundError(f"no skeleton {named.name} beside {amc_path}")
 
 
-def load_motion(path: str | PathLike[str], asf_path: str | PathLike[str] | None = None) -> Motion:
-    """Read an AMC (with its ASF) or BVH file into joint positions.
+def read_motion(path: str | PathLike[str], asf: str | PathLike[str] | None = None) -> Motion:
+    """Read an AMC (with its ASF) or BVH file into joint positions at the file's own rate.
 
     Parameters
     ----------
     path : str or path-like
         ``.amc`` or ``.bvh`` file.
-    asf_path : str or path-like, optional
+    asf : str or path-like, optional
         Skeleton for an AMC file; found with :func:`find_skeleton` if omitted. Ignored for BVH.
 
     Returns
     -------
     Motion
+        With ``frame_rate`` from the BVH ``Frame Time``, or 120 for AMC (CMU's rate; AMC files
+        do not store one).
+
+    Raises
+    ------
+    MocapParseError
+        For malformed input.
+    FileNotFoundError
+        If a file, or the skeleton beside the AMC file, is missing.
     """
     path = Path(path)
     if path.suffix.lower() == ".bvh":
         return read_bvh(path)
-    return read_amc(path, read_asf(asf_path if asf_path is not None else find_skeleton(path)))
+    return read_amc(path, read_asf(asf if asf is not None else find_skeleton(path)))
 
 
-def load_features(amc_path: str | PathLike[str],
-                  asf_path: str | PathLike[str] | None = None) -> np.ndarray:
+def load_features(path: str | PathLike[str], asf: str | PathLike[str] | None = None, *,
+                  frame_rate: float | None = None, joint_map: Mapping[str, str] | None = None,
+                  up: str = "auto") -> np.ndarray:
     """The normalized feature sequence of one motion file.
 
     Parameters
     ----------
-    amc_path : str or path-like
-        ``.amc`` file (a ``.bvh`` file also works).
-    asf_path : str or path-like, optional
-        The subject's skeleton; by default ``NN.asf`` beside the AMC file.
+    path : str or path-like
+        ``.amc`` or ``.bvh`` file.
+    asf : str or path-like, optional
+        The skeleton of an AMC file; by default found with :func:`find_skeleton`.
+    frame_rate : float, optional
+        Resample to this many frames per second (:func:`resample_motion`); None keeps the
+        file's own rate.
+    joint_map : mapping of str to str, optional
+        Body point -> joint name, for rigs :mod:`wtsj_core.mocap.rigs` does not know.
+    up : {"auto", "y", "z"}, optional
+        The file's up axis; ``"auto"`` finds it from where the head is above the pelvis.
 
     Returns
     -------
@@ -123,8 +170,9 @@ def load_features(amc_path: str | PathLike[str],
     Raises
     ------
     MocapParseError
-        For malformed input (never a partial sequence).
+        For malformed input or an unresolvable skeleton (never a partial sequence).
     FileNotFoundError
         If a file, or the skeleton beside the AMC file, is missing.
     """
-    return geometric_features(load_motion(amc_path, asf_path))
+    motion = resample_motion(read_motion(path, asf), frame_rate)
+    return geometric_features(motion, joint_map=joint_map, up=up)
