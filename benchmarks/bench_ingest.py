@@ -1,76 +1,134 @@
-"""Ingest benchmark: parse ASF/AMC + forward kinematics + 30 features for a whole library.
+"""Ingest benchmark: real libraries of several rigs through the reader and the Spark ingest stage.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_ingest.py [LIBRARY_ROOT] [--repeat N]
+    .venv/bin/python benchmarks/bench_ingest.py [--library DIR ...] [--no-bandai2] [--repeat N]
 
-LIBRARY_ROOT defaults to the shared CMU data (../shared/data/cmu beside the repository).
-Prints the time of each stage and the total; the target is at most 10 s for the shared library
-(24 trials) on a 2-core machine. The first run reads the files cold(er); the best run is reported
-too.
+Without ``--library`` it reads the shared recordings beside the repository: the CMU ASF/AMC set,
+Bandai ds1 (174 BVH files, 30 fps) and the Bandai ds2 subset (968 files, extracted from
+``bandai2.tar.xz`` into a temporary folder), plus the cgspeed and Xia BVH files. Every file is
+resampled to the library rate (120 fps), as the job does.
+
+It prints, per library: files, frames before and after resampling, and the seconds of
+parse + forward kinematics, resampling and features in one process. Then it runs the job's
+ingest stage (``jobs.pipeline.ingest.ingest``, Spark ``local[2]``) over all of them at once and
+prints its seconds (first run, with Python workers starting, and the best of the others), rows
+ok and in error, and frames per second. The target for the 1,142 Bandai files plus the CMU set
+is at most 30 s of stage time on 2 cores.
 """
 from __future__ import annotations
 
 import argparse
+import sys
+import tarfile
+import tempfile
 import time
 from pathlib import Path
 
-from wtsj_core.mocap import (CMU_FRAME_RATE, Motion, find_skeleton, geometric_features,
-                             iter_library, load_features, read_asf)
-from wtsj_core.mocap.amc import read_amc_channels
-from wtsj_core.mocap.kinematics import forward_kinematics, rest_positions
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
-DEFAULT_ROOT = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "cmu"
+from benchmarks.common import machine_info  # noqa: E402
+from jobs.config import IngestConfig  # noqa: E402
+from jobs.pipeline.ingest import library_files  # noqa: E402
+from jobs.text_table import format_table  # noqa: E402
+from wtsj_core.mocap import geometric_features, read_motion, resample_motion  # noqa: E402
+
+SHARED = ROOT.parent / "shared" / "data"
+RATE = 120.0
 
 
-def ingest_once(root: Path) -> dict[str, float]:
-    """Run the three stages over every AMC file of the library; return seconds per stage."""
-    seconds = {"parse": 0.0, "kinematics": 0.0, "features": 0.0}
-    frames = sequences = 0
-    for _, path in iter_library(root):
+def shared_libraries(work: Path, bandai2: bool) -> list[Path]:
+    """The shared libraries; the packed Bandai ds2 subset is extracted under ``work``."""
+    folders = [SHARED / "cmu", SHARED / "bvh" / "bandai1", SHARED / "bvh" / "cmu-cgspeed", SHARED / "bvh" / "xia"]
+    if bandai2:
+        target = work / "bandai2"
+        target.mkdir()
         start = time.perf_counter()
-        skeleton = read_asf(find_skeleton(path))
-        channels = read_amc_channels(path, skeleton)
-        parsed = time.perf_counter()
-        positions = forward_kinematics(skeleton, channels.values, channels.angle_unit)
-        solved = time.perf_counter()
-        motion = Motion(positions=positions, joint_names=skeleton.joint_names,
-                        parents=skeleton.parents, frame_rate=CMU_FRAME_RATE,
-                        rest_positions=rest_positions(skeleton))
-        features = geometric_features(motion)
-        done = time.perf_counter()
-        seconds["parse"] += parsed - start
-        seconds["kinematics"] += solved - parsed
-        seconds["features"] += done - solved
-        frames += features.shape[0]
-        sequences += 1
-    seconds["frames"], seconds["sequences"] = frames, sequences
-    return seconds
+        with tarfile.open(SHARED / "bvh" / "bandai2.tar.xz", "r:xz") as archive:
+            archive.extractall(target, filter="data")
+        print(f"extracted bandai2.tar.xz in {time.perf_counter() - start:.1f} s")
+        folders.append(target)
+    return folders
 
 
-def end_to_end(root: Path) -> tuple[float, int]:
-    """Wall time of ``load_features`` over the library, as the ingest stage calls it."""
-    start = time.perf_counter()
-    frames = sum(load_features(path).shape[0] for _, path in iter_library(root))
-    return time.perf_counter() - start, frames
+def read_once(library: Path) -> dict:
+    """Parse + FK, resample and features of every motion file, timed per step, in this process."""
+    seconds = {"read": 0.0, "resample": 0.0, "features": 0.0}
+    files = frames_in = frames_out = errors = 0
+    for _, path in library_files(library):
+        files += 1
+        try:
+            start = time.perf_counter()
+            motion = read_motion(path)
+            read = time.perf_counter()
+            resampled = resample_motion(motion, RATE)
+            moved = time.perf_counter()
+            features = geometric_features(resampled)
+            done = time.perf_counter()
+        except ValueError:
+            errors += 1
+            continue
+        seconds["read"] += read - start
+        seconds["resample"] += moved - read
+        seconds["features"] += done - moved
+        frames_in += motion.n_frames
+        frames_out += features.shape[0]
+    return {"files": files, "errors": errors, "frames_in": frames_in, "frames_out": frames_out, **seconds}
+
+
+def spark_ingest(libraries: list[Path], repeat: int) -> tuple[list[float], dict]:
+    """Seconds of the job's ingest stage over all libraries, and its row counts."""
+    from jobs.pipeline.ingest import ingest
+    from jobs.session import build_session
+
+    listed = [(f"{library.name}/{seq_id}", 1, library.name, str(path))
+              for library in libraries for seq_id, path in library_files(library)]
+    spark = build_session("local[2]", app_name="bench-ingest",
+                          conf={"spark.sql.shuffle.partitions": 4, "spark.driver.memory": "4g"})
+    try:
+        files = spark.createDataFrame(listed, "seq_id string, version int, subject string, source string")
+        files = files.repartition(8)
+        times, counts = [], {}
+        for _ in range(repeat):
+            rows = ingest(files, "bench", IngestConfig(frame_rate=RATE))
+            start = time.perf_counter()
+            result = rows.groupBy("status").agg({"n_frames": "sum", "seq_id": "count"}).collect()
+            times.append(time.perf_counter() - start)
+            counts = {r["status"]: (r["count(seq_id)"], r["sum(n_frames)"]) for r in result}
+        return times, counts
+    finally:
+        spark.stop()
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("root", nargs="?", type=Path, default=DEFAULT_ROOT)
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--library", type=Path, action="append", help="a library folder (repeatable)")
+    parser.add_argument("--no-bandai2", action="store_true", help="leave the packed Bandai ds2 subset out")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of the Spark stage (default 3)")
     args = parser.parse_args()
-
-    runs = [end_to_end(args.root) for _ in range(args.repeat)]
-    frames = runs[0][1]
-    stages = ingest_once(args.root)
-    print(f"library: {args.root}  ({stages['sequences']} sequences, {frames:,} frames)")
-    print(f"stages (one run): parse {stages['parse']:.2f} s, "
-          f"kinematics {stages['kinematics']:.2f} s, features {stages['features']:.2f} s")
-    times = ", ".join(f"{seconds:.2f}" for seconds, _ in runs)
-    best = min(seconds for seconds, _ in runs)
-    print(f"load_features over the library: first {runs[0][0]:.2f} s, best {best:.2f} s "
-          f"(runs: {times}); {frames / best:,.0f} frames/s; target <= 10 s")
+    info = machine_info()
+    print(f"machine: {info['cpu']}, {info['nproc']} cores, load {info['loadavg_start']}")
+    with tempfile.TemporaryDirectory(prefix="bench-ingest-") as work:
+        libraries = args.library or shared_libraries(Path(work), not args.no_bandai2)
+        rows = []
+        for library in libraries:
+            r = read_once(library)
+            total = r["read"] + r["resample"] + r["features"]
+            rows.append((library.name, str(r["files"]), str(r["errors"]), f"{r['frames_in']:,}", f"{r['frames_out']:,}",
+                         f"{r['read']:.2f}", f"{r['resample']:.2f}", f"{r['features']:.2f}", f"{total:.2f}",
+                         f"{1000 * total / max(r['files'], 1):.1f}"))
+        print("\none process, no Spark (seconds):")
+        print(format_table(("library", "files", "errors", "frames in", f"frames at {RATE:g} fps", "read+FK",
+                            "resample", "features", "total", "ms/file"), rows))
+        times, counts = spark_ingest(libraries, args.repeat)
+    ok_rows, ok_frames = counts.get("ok", (0, 0))
+    errors = sum(n for status, (n, _) in counts.items() if status != "ok")
+    best = min(times[1:]) if len(times) > 1 else times[0]
+    print(f"\nSpark ingest stage (local[2]) over all {ok_rows + errors} files: first {times[0]:.1f} s, "
+          f"best of the rest {best:.1f} s (runs: {', '.join(f'{t:.1f}' for t in times)}); "
+          f"{ok_rows} ok, {errors} errors; {ok_frames:,} frames at {RATE:g} fps, {ok_frames / best:,.0f} frames/s")
+    print("target: <= 30 s of stage time for the 1,142 Bandai files plus the CMU set")
 
 
 if __name__ == "__main__":

@@ -42,9 +42,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", type=Path, help="TOML config (default: conf/default.toml)")
     parser.add_argument("--master", help="Spark master URL (config spark.master; ignored under spark-submit)")
     parser.add_argument("--eps", type=float, help="matching threshold (config join.eps)")
-    parser.add_argument("-l", "--min-length", dest="l", type=int, help="minimum score (config join.l)")
+    length = parser.add_mutually_exclusive_group()
+    length.add_argument("-l", "--min-length", dest="l", type=int,
+                        help="minimum score in frames at the library frame rate (config join.l)")
+    length.add_argument("--min-seconds", type=float, metavar="SECONDS",
+                        help="the minimum length in seconds instead (config join.min_seconds)")
     parser.add_argument("--delta", type=float, help="block radius (config join.delta)")
     parser.add_argument("--method", choices=sorted(METHODS), help="refinement (config join.method)")
+    parser.add_argument("--frame-rate", type=float, metavar="FPS",
+                        help="resample every recording to this rate on ingest (config library.frame_rate)")
+    parser.add_argument("--up", choices=("auto", "y", "z"), help="the files' up axis (config skeleton.up)")
+    parser.add_argument("--joint-map", type=Path, metavar="FILE",
+                        help="TOML of body point = \"joint name\" for a rig the built-in tables do not know "
+                             "(config [skeleton.joints])")
     parser.add_argument("--partitions", type=int, help="tasks of the join stage (config spark.partitions)")
     parser.add_argument("--wait", type=float, metavar="SECONDS",
                         help="wait this long for a live run on the same --out to finish (config runs.wait; "
@@ -78,16 +88,18 @@ def run_from_args(args, show_connections: bool = False) -> int:
     """
     import os
 
+    from jobs.config import read_joint_map
     from jobs.folder_format import FolderFormatError
     from jobs.pipeline.lease import LeaseBusy, read_holder
     from jobs.session import EnvironmentProblem, build_session
 
     try:
         config = load_config(
-            args.config, eps=args.eps, l=args.l, delta=args.delta, method=args.method,
-            library=args.library.resolve() if args.library else None,
+            args.config, eps=args.eps, l=args.l, min_seconds=args.min_seconds, delta=args.delta,
+            method=args.method, library=args.library.resolve() if args.library else None,
             out=args.out.resolve() if args.out else None,
-            master=args.master, partitions=args.partitions, wait=args.wait,
+            master=args.master, partitions=args.partitions, wait=args.wait, frame_rate=args.frame_rate,
+            up=args.up, joints=read_joint_map(args.joint_map) if args.joint_map else None,
         )
         if not Path(config.library).is_dir():
             raise ConfigError(f"library folder not found: {config.library}")
@@ -101,8 +113,9 @@ def run_from_args(args, show_connections: bool = False) -> int:
     except (ConfigError, EnvironmentProblem, ValueError) as exc:
         print(f"wtsj: {one_line(exc)}", file=sys.stderr)
         return EXIT_FAILED
-    print(f"library {config.library} -> {config.out}; eps {config.join.eps}, l {config.join.l}, "
-          f"delta {config.join.delta}, method {config.join.method}")
+    rate = config.ingest.frame_rate
+    print(f"library {config.library} -> {config.out}; eps {config.join.eps}, l {config.join.l} "
+          f"({config.join.l / rate:g} s at {rate:g} fps), delta {config.join.delta}, method {config.join.method}")
     try:
         summary = run_all_pairs(spark, config, partitions=config.spark.partitions or None)
     except LeaseBusy as exc:

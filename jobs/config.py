@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from wtsj_core.join import METHODS
+from wtsj_core.mocap import BODY_POINTS, UP_AXES, check_frame_rate
 from wtsj_core.validation import check_delta, check_eps, check_l
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "default.toml"
@@ -20,9 +21,30 @@ class JoinConfig:
     """Parameters of the l-epsilon-join."""
 
     eps: float
-    l: int
+    l: int  # frames at the library frame rate (from min_seconds when that is set)
     delta: float
     method: str
+    min_seconds: float | None = None  # l given in seconds instead, if set
+
+
+@dataclass(frozen=True)
+class IngestConfig:
+    """How recordings become feature sequences: the library frame rate and the skeleton."""
+
+    frame_rate: float = 120.0  # every recording is resampled to this many frames per second
+    up: str = "auto"  # the files' up axis: "auto", "y" or "z"
+    joint_map: tuple = ()  # (body point, joint name) pairs overriding the rig tables
+
+    def key(self) -> str:
+        """A string that changes whenever these settings would change a sequence's features.
+
+        Returns
+        -------
+        str
+            Recorded on every ``sequences`` row; a run re-ingests rows whose key differs.
+        """
+        joints = ",".join(f"{point}={name}" for point, name in sorted(self.joint_map))
+        return f"frame_rate={self.frame_rate:g};up={self.up};joints={joints}"
 
 
 @dataclass(frozen=True)
@@ -60,15 +82,21 @@ class Config:
     library: Path
     out: Path
     runs: RunsConfig = RunsConfig(600.0, 0.0)
+    ingest: IngestConfig = IngestConfig()
 
 
 _SCHEMA = {
-    "join": {"eps": (int, float), "l": (int,), "delta": (int, float), "method": (str,)},
+    "join": {"eps": (int, float), "l": (int,), "delta": (int, float), "method": (str,),
+             "min_seconds": (int, float)},
+    "library": {"frame_rate": (int, float)},
+    "skeleton": {"up": (str,), "joints": (dict,)},
     "grid": {"dims": (int,), "seed": (int,)},
     "paths": {"library": (str,), "out": (str,)},
     "spark": {"master": (str,), "partitions": (int,), "conf": (dict,)},
     "runs": {"lease_timeout": (int, float), "wait": (int, float)},
 }
+# Keys a config file may leave out, and their values then (older files predate them).
+_OPTIONAL = {"min_seconds": None, "frame_rate": 120.0, "up": "auto", "joints": {}}
 _MAX_GRID_DIMS = 6
 
 
@@ -80,8 +108,10 @@ def load_config(path: str | Path | None = None, **overrides) -> Config:
     path : str or Path, optional
         TOML file; default ``conf/default.toml``.
     **overrides
-        ``eps``, ``l``, ``delta``, ``method``, ``dims``, ``library``, ``out``, ``master``,
-        ``partitions``, ``lease_timeout``, ``wait``; None means "keep the file's".
+        ``eps``, ``l``, ``min_seconds``, ``delta``, ``method``, ``dims``, ``library``, ``out``,
+        ``master``, ``partitions``, ``lease_timeout``, ``wait``, ``frame_rate``, ``up``,
+        ``joints`` (a dict, e.g. from :func:`read_joint_map`); None means "keep the file's".
+        An ``l`` override drops the file's ``min_seconds`` (the last word on the length wins).
 
     Returns
     -------
@@ -101,6 +131,8 @@ def load_config(path: str | Path | None = None, **overrides) -> Config:
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
     flat = _flatten_checked(raw, path)
+    if overrides.get("l") is not None and overrides.get("min_seconds") is None:
+        flat["min_seconds"] = None
     flat.update({k: v for k, v in overrides.items() if v is not None})
     return _build(flat, path)
 
@@ -120,6 +152,8 @@ def _flatten_checked(raw: dict, path: Path) -> dict:
             if isinstance(value, bool) or not isinstance(value, types):
                 raise ConfigError(f"{path}: {section}.{key} has the wrong type ({type(value).__name__})")
             flat[key] = value
+    for key, value in _OPTIONAL.items():
+        flat.setdefault(key, value)
     missing = [f"{s}.{k}" for s, keys in _SCHEMA.items() for k in keys if k not in flat]
     if missing:
         raise ConfigError(f"{path}: missing keys: {', '.join(missing)}")
@@ -134,9 +168,63 @@ def _checked(key: str, check, value):
         raise ConfigError(f"{key}: {exc}") from None
 
 
+def read_joint_map(path: str | Path) -> dict:
+    """Read a joint map file: TOML with ``point = "joint"`` lines, at the top or in ``[skeleton.joints]``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+
+    Returns
+    -------
+    dict of str to str
+        Body point -> joint name (checked later with the rest of the config).
+
+    Raises
+    ------
+    ConfigError
+        If the file is missing or not TOML.
+    """
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"joint map file not found: {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    return raw["skeleton"].get("joints", {}) if isinstance(raw.get("skeleton"), dict) else raw
+
+
+def _ingest(flat: dict) -> IngestConfig:
+    frame_rate = _checked("library.frame_rate", lambda v: check_frame_rate(v, "frame_rate"), flat["frame_rate"])
+    if flat["up"] not in UP_AXES:
+        raise ConfigError(f"skeleton.up must be one of {', '.join(UP_AXES)}, got {flat['up']!r}")
+    joints = flat["joints"]
+    if not isinstance(joints, dict):
+        raise ConfigError("skeleton.joints must be a table of body point = \"joint name\"")
+    for point, name in joints.items():
+        if point not in BODY_POINTS:
+            raise ConfigError(f"skeleton.joints.{point}: not a body point (known: {', '.join(BODY_POINTS)})")
+        if not isinstance(name, str) or not name.strip():
+            raise ConfigError(f"skeleton.joints.{point} must be a joint name (a non-empty string)")
+    return IngestConfig(frame_rate, flat["up"], tuple(sorted(joints.items())))
+
+
+def _length(flat: dict, frame_rate: float) -> tuple[int, float | None]:
+    seconds = flat["min_seconds"]
+    if seconds is None:
+        return _checked("join.l", check_l, flat["l"]), None
+    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not 0 < seconds < float("inf"):
+        raise ConfigError(f"join.min_seconds must be a number of seconds > 0, got {seconds!r}")
+    l = max(1, round(seconds * frame_rate))
+    return _checked("join.min_seconds", check_l, l), float(seconds)
+
+
 def _build(flat: dict, path: Path) -> Config:
     eps = _checked("join.eps", check_eps, flat["eps"])
-    l = _checked("join.l", check_l, flat["l"])
+    ingest = _ingest(flat)
+    l, min_seconds = _length(flat, ingest.frame_rate)
     delta = _checked("join.delta", check_delta, flat["delta"])
     method = flat["method"]
     if method not in METHODS:
@@ -157,10 +245,11 @@ def _build(flat: dict, path: Path) -> Config:
     root = DEFAULT_CONFIG.parents[1]
     resolve = lambda p: Path(p) if Path(p).is_absolute() else root / p  # noqa: E731
     return Config(
-        JoinConfig(float(eps), int(l), float(delta), method),
+        JoinConfig(float(eps), int(l), float(delta), method, min_seconds),
         GridConfig(int(dims), int(seed)),
         SparkConfig(str(flat["master"]), int(partitions), dict(flat["conf"])),
         resolve(flat["library"]),
         resolve(flat["out"]),
         RunsConfig(float(lease_timeout), float(wait)),
+        ingest,
     )

@@ -28,7 +28,7 @@ def _new_figure(width: float, height: float):
     return fig
 
 
-def pair_figure(A, B, eps: float, l: int, connections, names=("A", "B")):
+def pair_figure(A, B, eps: float, l: int, connections, names=("A", "B"), frame_rate: float | None = None):
     """Draw the epsilon-matching matrix of ``A`` x ``B`` with candidate regions and connections.
 
     Parameters
@@ -43,6 +43,8 @@ def pair_figure(A, B, eps: float, l: int, connections, names=("A", "B")):
         ``(k, 4)`` rows ``(a_start, a_end, b_start, b_end)`` to draw, 0-based inclusive.
     names : tuple of str
         Names of A and B for the axes.
+    frame_rate : float, optional
+        Frames per second: given, the axes are labelled in seconds (frame / rate) and ``l`` too.
 
     Returns
     -------
@@ -74,9 +76,20 @@ def pair_figure(A, B, eps: float, l: int, connections, names=("A", "B")):
         ax.plot(conns[:, 2], conns[:, 0], "o", color="tab:red", markersize=2.5)
     ax.set_xlim(-0.5, n - 0.5)
     ax.set_ylim(-0.5, m - 0.5)
-    ax.set_xlabel(f"{names[1]}: frame (columns, Q)")
-    ax.set_ylabel(f"{names[0]}: frame (rows, P)")
-    ax.set_title(f"{names[0]} x {names[1]}: {eps:g}-matching matrix, l = {l}\n"
+    length = f"l = {l}"
+    if frame_rate is None:
+        ax.set_xlabel(f"{names[1]}: frame (columns, Q)")
+        ax.set_ylabel(f"{names[0]}: frame (rows, P)")
+    else:
+        from matplotlib.ticker import FuncFormatter
+
+        seconds = FuncFormatter(lambda frame, _: f"{frame / frame_rate:g}")
+        ax.xaxis.set_major_formatter(seconds)
+        ax.yaxis.set_major_formatter(seconds)
+        ax.set_xlabel(f"{names[1]}: seconds at {frame_rate:g} fps (columns, Q)")
+        ax.set_ylabel(f"{names[0]}: seconds at {frame_rate:g} fps (rows, P)")
+        length = f"l = {l} ({l / frame_rate:g} s)"
+    ax.set_title(f"{names[0]} x {names[1]}: {eps:g}-matching matrix, {length}\n"
                  f"{int(M.sum())} nodes, {len(regions)} candidate region(s), {len(conns)} maximal connection(s)",
                  fontsize=10)
     handles = [
@@ -241,7 +254,7 @@ def _colormap(name: str, bad: str):
     return matplotlib.colormaps[name].with_extremes(bad=bad)
 
 
-def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None) -> Path:
+def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None, *, seconds: bool = False) -> Path:
     """Draw :func:`pair_figure` for two library sequences of a results folder into a PNG.
 
     Parameters
@@ -254,6 +267,8 @@ def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None) -> Path:
         PNG to write.
     eps, l, delta : optional
         Parameter set (default: the latest finished run's).
+    seconds : bool, optional
+        Label the axes in seconds at the library frame rate instead of frames.
 
     Returns
     -------
@@ -269,7 +284,8 @@ def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None) -> Path:
     for seq_id in (a, b):
         check_sequence_id(out, seq_id, params, library)
     features = load_features(out, [a, b], versions=params.library, runs=params.state.done_runs)
-    fig = pair_figure(features[a], features[b], params.eps, params.l, pair_connections(out, a, b, params), (a, b))
+    fig = pair_figure(features[a], features[b], params.eps, params.l, pair_connections(out, a, b, params), (a, b),
+                      frame_rate=params.frame_rate if seconds else None)
     return _save(fig, path)
 
 

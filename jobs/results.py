@@ -29,6 +29,8 @@ from wtsj_core import score_and_time_scale
 
 # Query-side connection rows: the query's interval, the other sequence's, score and time scale.
 ROW_COLUMNS = ["seq", "query_start", "query_end", "seq_start", "seq_end", "score", "time_scale"]
+# The same intervals in the source files' own frame numbers (see add_file_frames).
+FILE_COLUMNS = ["query_file_start", "query_file_end", "seq_file_start", "seq_file_end"]
 
 
 class QueryError(Exception):
@@ -44,7 +46,8 @@ class LibraryState:
     done_runs : frozenset of str
         Runs with a ``done`` row and no ``aborted`` row.
     current : pandas.DataFrame
-        Indexed by ``seq_id``: ``version``, ``status``, ``error`` of each sequence's current version.
+        Indexed by ``seq_id``: ``version``, ``status``, ``error``, ``source_frame_rate`` and
+        ``source_frames`` of each sequence's current version.
     """
 
     done_runs: frozenset
@@ -107,13 +110,16 @@ def library_state(out) -> LibraryState:
     return _state_at(out, done_run_ids(read_table(out, "runs", columns=["run_id", "status"])))
 
 
+_STATE_COLUMNS = ["version", "status", "error", "source_frame_rate", "source_frames"]
+
+
 def _state_at(out, done: frozenset) -> LibraryState:
     if not done or not has_table(out, "sequences"):
-        return LibraryState(done, pd.DataFrame({c: pd.Series(dtype=object) for c in ("version", "status", "error")},
+        return LibraryState(done, pd.DataFrame({c: pd.Series(dtype=object) for c in _STATE_COLUMNS},
                                                index=pd.Index([], name="seq_id")))
-    rows = read_table(out, "sequences", columns=["seq_id", "version", "status", "error", "run_id"],
+    rows = read_table(out, "sequences", columns=["seq_id", *_STATE_COLUMNS, "run_id"],
                       filters=[("run_id", "in", sorted(done))])
-    return LibraryState(done, current_versions(rows, done)[["version", "status", "error"]])
+    return LibraryState(done, current_versions(rows, done)[_STATE_COLUMNS])
 
 
 @dataclass(frozen=True)
@@ -135,6 +141,8 @@ class RunParams:
     library : dict or None
         ``seq_id -> version`` joined under these parameters at the current versions (read once by
         :func:`resolve_run`, so every read of one query sees the same library).
+    frame_rate : float
+        The library frame rate of the latest run: frames per second of every sequence.
     """
 
     run_id: str
@@ -146,6 +154,7 @@ class RunParams:
     projection: np.ndarray | None
     state: LibraryState | None = None
     library: dict | None = None
+    frame_rate: float = 120.0
 
     def label(self) -> str:
         """Describe the parameter set.
@@ -322,6 +331,7 @@ def resolve_run(out, eps=None, l=None, delta=None) -> RunParams:
     params = RunParams(
         run_id=str(latest.run_id), run_ids=tuple(same.run_id), eps=float(latest.eps), l=int(latest.l),
         delta=float(latest.delta), method=str(latest.method), projection=projection, state=_state_at(out, done_ids),
+        frame_rate=float(latest.frame_rate),
     )
     return replace(params, library=library_versions(out, params))
 
@@ -503,6 +513,69 @@ def finish_rows(rows: pd.DataFrame) -> pd.DataFrame:
     rows = rows.assign(score=np.asarray(score, dtype=np.int64), time_scale=np.asarray(time_scale))
     rows = rows.sort_values(ROW_COLUMNS[:5], kind="stable").reset_index(drop=True)
     return rows[ROW_COLUMNS]
+
+
+def add_file_frames(rows: pd.DataFrame, params: RunParams, query_source=None) -> pd.DataFrame:
+    """Add the intervals in the source files' own frame numbers (:data:`FILE_COLUMNS`).
+
+    Library frames are at ``params.frame_rate``; a file recorded at another rate has other frame
+    numbers. :func:`wtsj_core.mocap.source_frames` maps each end to the nearest source frame.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        Columns :data:`ROW_COLUMNS`.
+    params : RunParams
+        The parameter set; its ``state`` gives each sequence's source frame rate and count.
+    query_source : tuple of (float, int), optional
+        ``(source frame rate, source frame count)`` of the query recording, or of the library
+        sequence queried (look it up with :func:`source_of`). None leaves the query columns at
+        the library frames.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``rows`` with :data:`FILE_COLUMNS` added.
+    """
+    from wtsj_core.mocap import source_frames
+
+    current = params.state.current if params.state is not None else None
+    sources = [source_of(current, seq, params.frame_rate) for seq in rows.seq]
+    rates = np.array([rate for rate, _ in sources], dtype=np.float64).reshape(-1)
+    counts = np.array([count for _, count in sources], dtype=np.float64).reshape(-1)
+    counts[np.isnan(counts)] = np.inf
+    file = lambda column, rate, count: np.asarray(  # noqa: E731
+        source_frames(rows[column].to_numpy(), rate, params.frame_rate, count), dtype=np.int64).reshape(-1)
+    query_rate, query_count = query_source if query_source is not None else (params.frame_rate, np.inf)
+    return rows.assign(query_file_start=file("query_start", query_rate, query_count),
+                       query_file_end=file("query_end", query_rate, query_count),
+                       seq_file_start=file("seq_start", rates, counts), seq_file_end=file("seq_end", rates, counts))
+
+
+def source_of(current: pd.DataFrame | None, seq_id: str, frame_rate: float) -> tuple[float, float]:
+    """The source frame rate and frame count of a sequence's current version.
+
+    Parameters
+    ----------
+    current : pandas.DataFrame or None
+        :attr:`LibraryState.current`.
+    seq_id : str
+        The sequence.
+    frame_rate : float
+        The library frame rate, returned when the source's is not known.
+
+    Returns
+    -------
+    tuple of (float, float)
+        ``(frames per second, frame count)``; the count is NaN when not known.
+    """
+    if current is None or seq_id not in current.index:
+        return float(frame_rate), float("nan")
+    row = current.loc[seq_id]
+    rate = row.get("source_frame_rate")
+    count = row.get("source_frames")
+    rate = float(frame_rate) if rate is None or pd.isna(rate) else float(rate)
+    return rate, float("nan") if count is None or pd.isna(count) else float(count)
 
 
 def pair_connections(out, a: str, b: str, params: RunParams) -> np.ndarray:

@@ -21,12 +21,12 @@ def job_config(library, out, **overrides):
     return load_config(None, library=Path(library), out=Path(out), partitions=4, **overrides)
 
 
-def library_features(library) -> dict[str, np.ndarray]:
+def library_features(library, frame_rate: float = 120.0) -> dict[str, np.ndarray]:
     """Features of every readable sequence of a library, the way the job reads them."""
     feats = {}
     for seq_id, path in library_files(library):
         try:
-            f = read_feature_file(path) if path.suffix == ".npy" else load_features(path)
+            f = read_feature_file(path) if path.suffix == ".npy" else load_features(path, frame_rate=frame_rate)
         except ValueError:
             continue
         if f.shape[1] == FEATURE_DIM:

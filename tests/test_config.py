@@ -33,6 +33,12 @@ def test_overrides_win_and_none_keeps_the_file_value():
         (("[grid]", "[gird]"), "unknown section"),
         (("eps = 0.25 ", "# eps = 0.25 "), "missing keys: join.eps"),
         (("eps = 0.25", "eps = 0.25 0.3"), "not valid TOML"),
+        (("frame_rate = 120", "frame_rate = 0"), "library.frame_rate: frame_rate must be a finite number > 0"),
+        (('up = "auto"', 'up = "x"'), "skeleton.up must be one of auto, y, z"),
+        (("# lknee = ", 'elbow = "L_Elbow"\n# '), "skeleton.joints.elbow: not a body point"),
+        (("# lknee = ", 'lknee = ""\n# '), "skeleton.joints.lknee must be a joint name"),
+        (("# min_seconds = 0.5", "min_seconds = -1"), "join.min_seconds must be a number of seconds > 0"),
+        (("[library]", "[libary]"), "unknown section"),
     ],
 )
 def test_bad_values_raise_config_error_naming_the_key(tmp_path, replace, message):
@@ -63,3 +69,39 @@ def test_cli_reports_a_missing_library(capsys, tmp_path):
 
     assert main(["all-pairs", "--library", str(tmp_path / "none"), "--out", str(tmp_path / "o")]) == 1
     assert "library folder not found" in capsys.readouterr().err
+
+
+def test_min_seconds_sets_l_at_the_library_rate_and_l_overrides_it(tmp_path):
+    path = tmp_path / "seconds.toml"
+    path.write_text(DEFAULT_CONFIG.read_text().replace("# min_seconds = 0.5", "min_seconds = 0.5"))
+    assert (load_config(path).join.l, load_config(path).join.min_seconds) == (60, 0.5)
+    assert load_config(path, frame_rate=30.0).join.l == 15
+    assert load_config(path, l=40).join == load_config(None, l=40).join  # the flag is the last word
+    assert load_config(None, min_seconds=2.0, frame_rate=60.0).join.l == 120
+
+
+def test_ingest_settings_and_their_key(tmp_path):
+    from jobs.config import read_joint_map
+
+    default = load_config()
+    assert (default.ingest.frame_rate, default.ingest.up, default.ingest.joint_map) == (120.0, "auto", ())
+    joints = tmp_path / "joints.toml"
+    joints.write_text('[skeleton.joints]\nlknee = "L_Knee_JNT"\nrknee = "R_Knee_JNT"\n')
+    flat = tmp_path / "flat.toml"
+    flat.write_text('lknee = "L_Knee_JNT"\nrknee = "R_Knee_JNT"\n')
+    assert read_joint_map(joints) == read_joint_map(flat) == {"lknee": "L_Knee_JNT", "rknee": "R_Knee_JNT"}
+    mapped = load_config(joints=read_joint_map(joints), up="z")
+    assert mapped.ingest.joint_map == (("lknee", "L_Knee_JNT"), ("rknee", "R_Knee_JNT"))
+    keys = {c.ingest.key() for c in (default, mapped, load_config(frame_rate=60.0), load_config(up="y"))}
+    assert len(keys) == 4  # every setting that changes features changes the key
+    with pytest.raises(ConfigError, match="joint map file not found"):
+        read_joint_map(tmp_path / "nope.toml")
+
+
+def test_l_and_min_seconds_together_are_a_usage_error(capsys):
+    from jobs.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["all-pairs", "-l", "60", "--min-seconds", "0.5"])
+    assert exit_info.value.code == 2
+    assert "not allowed with argument" in capsys.readouterr().err

@@ -209,3 +209,17 @@ def test_normalized_names():
     assert normalize_joint_name("mixamorig:LeftUpLeg") == "leftupleg"
     assert normalize_joint_name("CC_Base_L_Thigh") == "ccbaselthigh"
     assert normalize_joint_name("rig|Spine-01 ") == "spine01"
+
+
+def test_the_rig_table_in_docs_is_the_code_table():
+    from .conftest import REPO
+
+    lines = (REPO / "docs" / "features.md").read_text(encoding="utf-8").splitlines()
+    header = next(k for k, line in enumerate(lines) if line.startswith("| point | `cmu-asf`"))
+    rigs = [cell.strip().strip("`") for cell in lines[header].strip("|").split("|")[1:]]
+    assert rigs == list(RIGS)
+    rows = {}
+    for line in lines[header + 2:header + 2 + len(BODY_POINTS)]:
+        cells = [cell.strip().strip("`") for cell in line.strip("|").split("|")]
+        rows[cells[0]] = cells[1:]
+    assert rows == {point: [RIGS[rig][point] for rig in rigs] for point in BODY_POINTS}

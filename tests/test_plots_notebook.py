@@ -52,8 +52,20 @@ def test_pair_figure_draws_the_matrix_the_candidate_regions_and_the_connections(
     assert fig.axes[0].get_ylabel().startswith(a) and fig.axes[0].get_xlabel().startswith(b)
 
 
+def test_pair_figure_in_seconds_labels_the_frames_as_time(results):
+    params = resolve_run(results)
+    features = load_features(results, ["02_01", "02_02"])
+    conns = pair_connections(results, "02_01", "02_02", params)
+    fig = pair_figure(features["02_01"], features["02_02"], params.eps, params.l, conns, ("02_01", "02_02"),
+                      frame_rate=params.frame_rate)
+    ax = fig.axes[0]
+    assert "seconds at 120 fps" in ax.get_xlabel() and "l = 60 (0.5 s)" in ax.get_title()
+    assert ax.xaxis.get_major_formatter()(240, 0) == "2"
+
+
 def test_cli_plot_pair_and_library_write_pngs(results, tmp_path, cli):
-    for argv, name in ((["plot", "pair", "02_01", "02_02"], "pair.png"), (["plot", "library"], "library.png")):
+    for argv, name in ((["plot", "pair", "02_01", "02_02"], "pair.png"), (["plot", "library"], "library.png"),
+                       (["plot", "pair", "02_01", "02_02", "--seconds"], "pair-seconds.png")):
         target = tmp_path / name
         code, out, err = cli(*argv, "--out", results, "-o", target)
         assert code == 0 and err == "" and out.strip() == f"wrote {target}"

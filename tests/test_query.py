@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from jobs.pipeline.run import run_all_pairs
-from jobs.results import ROW_COLUMNS, load_features, read_table
+from jobs.results import FILE_COLUMNS, ROW_COLUMNS, load_features, read_table
 from jobs.serving.online import BlockIndex
 from jobs.serving.query import connectable_sequences
 from wtsj_core import l_eps_join, resample_frames, summarize
@@ -82,9 +82,12 @@ def test_json_query_equals_the_core_joined_with_every_other_sequence(results, sa
     code, out, err = cli("query", seq_id, "--out", results, "--format", "json")
     assert code == 0 and err == ""
     got = json.loads(out)
-    assert all(list(r) == ROW_COLUMNS for r in got)
+    assert all(list(r) == ROW_COLUMNS + FILE_COLUMNS for r in got)
     expected = expected_rows(sample_features[seq_id], sample_features, exclude={seq_id})
     assert [tuple(r[c] for c in ROW_COLUMNS) for r in got] == expected
+    # The CMU files are at the library rate (120 fps): file frames are the library frames.
+    assert all(r[f"{side}_file_{end}"] == r[f"{side}_{end}"] for r in got for side in ("query", "seq")
+               for end in ("start", "end"))
     assert len(got) == connections_of(sample_expected, seq_id)
 
 
@@ -107,7 +110,7 @@ def test_csv_and_table_formats_hold_the_same_rows(results, sample_expected, cli)
     code, as_csv, _ = cli("query", "02_02", "--out", results, "--format", "csv")
     assert code == 0
     records = list(csv.DictReader(io.StringIO(as_csv)))
-    assert list(records[0]) == ROW_COLUMNS
+    assert list(records[0]) == ROW_COLUMNS + FILE_COLUMNS
     parsed = [{k: (v if k == "seq" else float(v) if k == "time_scale" else int(v)) for k, v in r.items()} for r in records]
     assert parsed == json.loads(as_json)
 
@@ -128,7 +131,7 @@ def test_csv_and_table_formats_hold_the_same_rows(results, sample_expected, cli)
 
 def test_a_sequence_without_connections_gives_an_empty_answer(results, cli):
     code, out, _ = cli("query", "02_03", "--out", results, "--format", "csv")
-    assert code == 0 and out.strip() == ",".join(ROW_COLUMNS)
+    assert code == 0 and out.strip() == ",".join(ROW_COLUMNS + FILE_COLUMNS)
     code, out, _ = cli("query", "02_03", "--out", results)
     assert code == 0 and "0 connectable sequence(s), 0 maximal connection(s)" in out
 
@@ -142,13 +145,13 @@ def test_parameters_default_to_the_latest_done_run_and_missing_sets_are_listed(s
 
     later = expected_rows(sample_features["02_01"], sample_features, l=40, exclude={"02_01"})
     code, text, _ = cli("query", "02_01", "--out", out, "--format", "json")
-    assert code == 0 and [tuple(r.values()) for r in json.loads(text)] == later
+    assert code == 0 and [tuple(r[c] for c in ROW_COLUMNS) for r in json.loads(text)] == later
     assert len(later) > connections_of(sample_expected, "02_01")
 
     earlier = expected_rows(sample_features["02_01"], sample_features, l=60, exclude={"02_01"})
     for flags in (["-l", "60"], ["--eps", "0.25", "-l", "60", "--delta", "0.1"]):
         code, text, _ = cli("query", "02_01", "--out", out, "--format", "json", *flags)
-        assert code == 0 and [tuple(r.values()) for r in json.loads(text)] == earlier
+        assert code == 0 and [tuple(r[c] for c in ROW_COLUMNS) for r in json.loads(text)] == earlier
 
     code, text, err = cli("query", "02_01", "--out", out, "--eps", "0.3")
     assert code == 1 and text == "" and len(err.splitlines()) == 1
@@ -232,7 +235,7 @@ def test_cli_online_query_with_amc_asf_and_npy_files(results, index, sample_feat
     code, out, _ = cli("query", "--amc", amc, "--out", results, "--format", "json")
     assert code == 0
     expected = expected_rows(amc_features(amc), sample_features)
-    assert [tuple(r.values()) for r in json.loads(out)] == expected and expected
+    assert [tuple(r[c] for c in ROW_COLUMNS) for r in json.loads(out)] == expected and expected
     code, again, _ = cli("query", "--amc", amc, "--asf", amc.with_name("01.asf"), "--out", results,
                              "--format", "json")
     assert code == 0 and again == out

@@ -6,6 +6,7 @@ What a reader sees is read through :mod:`jobs.results` (done runs, current versi
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
@@ -19,7 +20,7 @@ import numpy as np
 import pytest
 from deltalake import DeltaTable
 
-from jobs.folder_format import MARKER, FolderFormatError
+from jobs.folder_format import FORMAT_NAME, FORMAT_VERSION, MARKER, FolderFormatError
 from jobs.pipeline.run import run_all_pairs
 from jobs.results import QueryError, has_table, library_ids, read_table, resolve_run
 from jobs.serving.online import BlockIndex
@@ -350,7 +351,7 @@ def test_a_failing_append_rolls_the_run_back_and_ends_in_one_line(spark, tmp_pat
     lib, out = tmp_path / "lib", tmp_path / "out"
     write_walks(lib, ["f_a", "f_b"], seed=71)
     out.mkdir()
-    (out / MARKER).write_text('{"format": "wtsj-results", "version": 2}')
+    (out / MARKER).write_text(json.dumps({"format": FORMAT_NAME, "version": FORMAT_VERSION}))
     (out / "blocks").write_text("not a table")
     code, stdout, err = cli("all-pairs", "--library", lib, "--out", out)
     lines = err.strip().splitlines()

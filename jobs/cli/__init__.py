@@ -30,10 +30,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Warping time series join (l-epsilon-join) of motion capture data.",
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    join = commands.add_parser("join", help="join two AMC recordings and print their maximal l-connections")
-    join.add_argument("p", type=Path, metavar="P.amc", help="first recording (rows)")
-    join.add_argument("q", type=Path, metavar="Q.amc", help="second recording (columns)")
+    join = commands.add_parser("join", help="join two recordings (AMC or BVH) and print their maximal l-connections")
+    join.add_argument("p", type=Path, metavar="P", help="first recording (rows)")
+    join.add_argument("q", type=Path, metavar="Q", help="second recording (columns)")
     join.add_argument("--asf", type=Path, help="skeleton file (default: NN.asf beside each AMC file)")
+    join.add_argument("--frame-rate", type=float, metavar="FPS",
+                      help="resample both to this rate first (config library.frame_rate)")
     _add_join_options(join)
     all_pairs = commands.add_parser(
         "all-pairs", help="run the Spark all-pairs job over a library, writing Delta tables"
@@ -79,8 +81,10 @@ def _run_join(args, config) -> int:
     from wtsj_core import l_eps_join
     from wtsj_core.mocap import load_features
 
-    P = load_features(args.p, args.asf)
-    Q = load_features(args.q, args.asf)
+    settings = config.ingest
+    read = lambda path: load_features(path, args.asf, frame_rate=settings.frame_rate,  # noqa: E731
+                                      joint_map=dict(settings.joint_map), up=settings.up)
+    P, Q = read(args.p), read(args.q)
     j = config.join
     result = l_eps_join(P, Q, j.eps, j.l, method=j.method)
     _print_connections(f"{args.p.stem} x {args.q.stem}", result, args.format)
@@ -97,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
 
         return run_from_args(args, show_connections=args.command == "demo")
     try:
-        config = load_config(args.config, eps=args.eps, l=args.l, method=args.method)
+        config = load_config(args.config, eps=args.eps, l=args.l, method=args.method, frame_rate=args.frame_rate)
         return _run_join(args, config)
     except (ConfigError, ValueError, OSError) as exc:
         print(f"wtsj: {exc}", file=sys.stderr)

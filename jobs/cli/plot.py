@@ -25,6 +25,7 @@ def add_plot_arguments(parser: argparse.ArgumentParser) -> None:
     pair = kinds.add_parser("pair", help="matching matrix, candidate regions and connections of two sequences")
     pair.add_argument("a", metavar="A", help="sequence of the rows")
     pair.add_argument("b", metavar="B", help="sequence of the columns")
+    pair.add_argument("--seconds", action="store_true", help="label the axes in seconds at the library frame rate")
     library = kinds.add_parser("library", help="connections per pair (heat map) and time scales")
     for sub, default in ((pair, "pair.png"), (library, "library.png")):
         add_results_options(sub)
@@ -49,7 +50,7 @@ def run_plot(args) -> int:
     try:
         out = default_out(args)
         if args.kind == "pair":
-            written = plot_pair(out, args.a, args.b, args.output, args.eps, args.l, args.delta)
+            written = plot_pair(out, args.a, args.b, args.output, args.eps, args.l, args.delta, seconds=args.seconds)
         else:
             written = plot_library(out, args.output, args.eps, args.l, args.delta)
     except failures() as exc:

@@ -23,9 +23,14 @@ def add_query_arguments(parser: argparse.ArgumentParser) -> None:
     None
     """
     parser.add_argument("seq_id", nargs="?", metavar="SEQ_ID", help="a sequence of the library")
-    parser.add_argument("--amc", type=Path, metavar="FILE.amc", help="query with a new recording (AMC, or BVH) instead")
+    parser.add_argument("--amc", "--motion", dest="amc", type=Path, metavar="FILE",
+                        help="query with a new recording (AMC or BVH) instead")
     parser.add_argument("--asf", type=Path, metavar="FILE.asf", help="skeleton of --amc (default: NN.asf beside it)")
     parser.add_argument("--npy", type=Path, metavar="FILE.npy", help="query with an (n_frames, 30) feature matrix instead")
+    parser.add_argument("--joint-map", type=Path, metavar="FILE",
+                        help="TOML of body point = \"joint name\" for the recording's rig (see docs/features.md)")
+    parser.add_argument("--seconds", action="store_true",
+                        help="show intervals in seconds at the library frame rate (JSON/CSV: extra *_s columns)")
     add_results_options(parser)
     parser.add_argument("--format", choices=FORMATS, default="table", help="output format")
     parser.set_defaults(handler=run_query)
@@ -51,6 +56,9 @@ def run_query(args) -> int:
     if args.asf is not None and args.amc is None:
         print("wtsj query: --asf goes with --amc", file=sys.stderr)
         return EXIT_USAGE
+    if args.joint_map is not None and args.amc is None:
+        print("wtsj query: --joint-map goes with --amc/--motion", file=sys.stderr)
+        return EXIT_USAGE
     try:
         out = default_out(args)
         if args.seq_id is not None:
@@ -61,14 +69,20 @@ def run_query(args) -> int:
             title = f"query {name} (new recording; {params.label()})"
     except failures() as exc:
         return report_failure(exc)
-    print(format_rows(rows, args.format, title))
+    print(format_rows(rows, args.format, title, frame_rate=params.frame_rate if args.seconds else None))
     return 0
 
 
 def _online_query(out, args):
+    from jobs.config import read_joint_map
+    from jobs.results import add_file_frames
     from jobs.serving.online import BlockIndex, read_query_features
 
     path = args.amc if args.amc is not None else args.npy
-    features = read_query_features(path, asf=args.asf, npy=args.npy is not None)
+    joint_map = read_joint_map(args.joint_map) if args.joint_map is not None else None
     index = BlockIndex.load(out, args.eps, args.l, args.delta)
-    return index.query(features), index.params, path.stem
+    rate = index.params.frame_rate
+    features, source_rate, source_frames = read_query_features(
+        path, asf=args.asf, npy=args.npy is not None, frame_rate=rate, joint_map=joint_map)
+    rows = add_file_frames(index.query(features), index.params, (source_rate or rate, source_frames))
+    return rows, index.params, path.stem

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from jobs.config import IngestConfig
 from wtsj_core.feature_file import FEATURE_SUFFIX, read_feature_file
 from wtsj_core.mocap import FEATURE_DIM
 
@@ -63,7 +64,8 @@ def subject_of(seq_id: str) -> str:
     return seq_id.split("_", 1)[0]
 
 
-def load_sequence(seq_id: str, version: int, subject: str, source: str, run_id: str) -> dict:
+def load_sequence(seq_id: str, version: int, subject: str, source: str, run_id: str,
+                  settings: IngestConfig = IngestConfig()) -> dict:
     """Parse one file into a ``sequences`` row; a bad file becomes a row with status ``error``.
 
     Parameters
@@ -74,27 +76,39 @@ def load_sequence(seq_id: str, version: int, subject: str, source: str, run_id: 
         The sequence version this ingest creates.
     run_id : str
         The run that ingests it.
+    settings : jobs.config.IngestConfig, optional
+        Library frame rate, up axis and joint map.
 
     Returns
     -------
     dict
-        One row of the ``sequences`` schema; ``size``, ``mtime_ns`` and ``sha256`` describe the
-        file as it was read (the next run re-ingests it when they change).
+        One row of the ``sequences`` schema. Motion files are resampled to
+        ``settings.frame_rate``; feature files (``.npy``) are taken to be at it already.
+        ``size``, ``mtime_ns`` and ``sha256`` describe the file as it was read and
+        ``ingest_key`` the settings (the next run re-ingests the file when either changes).
     """
-    from wtsj_core.mocap import MocapParseError, load_features
+    from wtsj_core.mocap import MocapParseError, geometric_features, read_motion, resample_motion
 
     size, mtime_ns = file_stat(source)
     row = {"seq_id": seq_id, "version": int(version), "subject": subject, "source": source, "size": size,
-           "mtime_ns": mtime_ns, "sha256": file_sha256(source), "run_id": run_id}
+           "mtime_ns": mtime_ns, "sha256": file_sha256(source), "ingest_key": settings.key(),
+           "source_frame_rate": None, "source_frames": None, "run_id": run_id}
     try:
-        reader = read_feature_file if source.endswith(FEATURE_SUFFIX) else load_features
-        features = reader(source)
+        if source.endswith(FEATURE_SUFFIX):
+            features = read_feature_file(source)
+            source_rate, source_frames = settings.frame_rate, len(features)
+        else:
+            motion = read_motion(source)
+            source_rate, source_frames = motion.frame_rate, motion.n_frames
+            features = geometric_features(resample_motion(motion, settings.frame_rate),
+                                          joint_map=dict(settings.joint_map), up=settings.up)
         if len(features) == 0:
             raise ValueError("no frames")
     except (MocapParseError, ValueError, OSError) as exc:
         return _error_row(row, str(exc))
     except Exception as exc:  # anything else is still this file's problem, not the job's
         return _error_row(row, f"{type(exc).__name__}: {exc}")
+    row |= {"source_frame_rate": float(source_rate), "source_frames": int(source_frames)}
     n, d = features.shape
     if d != FEATURE_DIM:
         return _error_row(row, f"{Path(source).name}: {d} features per frame, the library uses {FEATURE_DIM}")
@@ -103,15 +117,15 @@ def load_sequence(seq_id: str, version: int, subject: str, source: str, run_id: 
 
 def removed_row(seq_id: str, version: int, source: str, run_id: str) -> tuple:
     """A ``sequences`` row saying that the file of ``seq_id`` is gone from the library."""
-    return (seq_id, int(version), subject_of(seq_id), source, -1, -1, None, 0, 0, None, STATUS_REMOVED,
-            "file removed from the library", run_id)
+    return (seq_id, int(version), subject_of(seq_id), source, -1, -1, None, None, None, None, 0, 0, None,
+            STATUS_REMOVED, "file removed from the library", run_id)
 
 
 def _error_row(row: dict, reason: str) -> dict:
     return row | {"n_frames": 0, "dim": 0, "features": None, "status": STATUS_ERROR, "error": reason}
 
 
-def ingest(files_df, run_id: str):
+def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig()):
     """Parse every listed file in parallel (``mapInPandas``) into ``sequences`` rows.
 
     Parameters
@@ -120,6 +134,8 @@ def ingest(files_df, run_id: str):
         ``(seq_id, version, subject, source)``: the files to ingest and the version each creates.
     run_id : str
         Recorded on every row.
+    settings : jobs.config.IngestConfig, optional
+        Library frame rate, up axis and joint map (:func:`load_sequence`).
 
     Returns
     -------
@@ -130,7 +146,7 @@ def ingest(files_df, run_id: str):
 
     def parse(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
         for batch in batches:
-            rows = [load_sequence(r.seq_id, r.version, r.subject, r.source, run_id) for r in batch.itertuples()]
+            rows = [load_sequence(r.seq_id, r.version, r.subject, r.source, run_id, settings) for r in batch.itertuples()]
             yield pd.DataFrame(rows, columns=columns)
 
     return files_df.repartition(max(1, files_df.rdd.getNumPartitions())).mapInPandas(parse, SEQUENCES)

@@ -202,8 +202,8 @@ def _purge_step(run: _Run) -> None:
         run.log(f"deleted the rows of aborted runs from {', '.join(purged)}")
 
 
-_STATE_COLUMNS = ["seq_id", "version", "status", "error", "source", "size", "mtime_ns", "sha256", "n_frames",
-                  "run_id"]
+_STATE_COLUMNS = ["seq_id", "version", "status", "error", "source", "size", "mtime_ns", "sha256", "ingest_key",
+                  "n_frames", "run_id"]
 
 
 def _sequence_rows(out):
@@ -219,7 +219,7 @@ def _plan_step(run: _Run):
     current = current_versions(rows, done)
     listed = {seq_id: str(path) for seq_id, path in library_files(run.config.library)}
     stats = {seq_id: file_stat(path) for seq_id, path in listed.items()}
-    to_ingest, removed = plan_ingest(listed, stats, current, rows)
+    to_ingest, removed = plan_ingest(listed, stats, current, rows, run.config.ingest.key())
     marks = _joined_marks(run, done)
     if not to_ingest and not removed:
         ok = current[current.status == STATUS_OK]
@@ -242,7 +242,7 @@ def _joined_marks(run: _Run, valid_runs) -> set:
     return {(str(s), int(v)) for s, v in zip(marks.seq_id, marks.version)}
 
 
-def plan_ingest(listed: dict, stats: dict, current, rows) -> tuple[list, list]:
+def plan_ingest(listed: dict, stats: dict, current, rows, ingest_key: str | None = None) -> tuple[list, list]:
     """Decide which files to ingest and which sequences are gone.
 
     Parameters
@@ -256,12 +256,15 @@ def plan_ingest(listed: dict, stats: dict, current, rows) -> tuple[list, list]:
         ``mtime_ns``, ``sha256``), from :func:`jobs.results.current_versions`.
     rows : pandas.DataFrame
         Every ``sequences`` row (``seq_id``, ``version``), to number new versions past all of them.
+    ingest_key : str, optional
+        :meth:`jobs.config.IngestConfig.key` of this run; a current version made with other
+        settings (frame rate, up axis, joint map) is ingested again. None ignores the settings.
 
     Returns
     -------
     tuple
         ``(to_ingest, removed)``: ``(seq_id, version, subject, source)`` per file to ingest (new,
-        changed content, moved, or back after removal) and ``(seq_id, version, source)`` per
+        changed content, moved, back after removal, or made with other settings) and ``(seq_id, version, source)`` per
         sequence whose file is gone.
     """
     from .ingest import file_sha256, subject_of
@@ -274,7 +277,8 @@ def plan_ingest(listed: dict, stats: dict, current, rows) -> tuple[list, list]:
         source = listed[seq_id]
         if seq_id in current.index:
             row = current.loc[seq_id]
-            if row.status != STATUS_REMOVED and row.source == source:
+            same_settings = ingest_key is None or row.get("ingest_key") == ingest_key
+            if row.status != STATUS_REMOVED and row.source == source and same_settings:
                 if (int(row["size"]), int(row.mtime_ns)) == tuple(stats[seq_id]):
                     continue  # unchanged: same size and mtime
                 if row.sha256 is not None and file_sha256(source) == row.sha256:
@@ -295,7 +299,7 @@ def _ingest_step(run: _Run, done, current, marks, to_ingest, removed) -> _Librar
     frames = []
     if to_ingest:
         files = run.spark.createDataFrame(to_ingest, "seq_id string, version int, subject string, source string")
-        frames.append(ingest(files, run.run_id))
+        frames.append(ingest(files, run.run_id, run.config.ingest))
     if removed:
         gone = [removed_row(s, v, src, run.run_id) for s, v, src in removed]
         frames.append(run.spark.createDataFrame(gone, SEQUENCES))

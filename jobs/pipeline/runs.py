@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
 from . import tables
-from .schemas import RUN_ABORTED, RUN_DONE, RUN_STARTED, RUNS
+from .schemas import RUN_ABORTED, RUN_DONE, RUN_STARTED, RUNS, column_names
 
 
 @dataclass
@@ -79,7 +79,7 @@ def run_row(spark, config, summary: RunSummary, projection=None):
     )
     proj = None if projection is None else [float(v) for v in projection.ravel()]
     row = (summary.run_id, summary.status, summary.started_at, finished, str(config.library), j.eps, j.l,
-           j.delta, j.method, config.grid.dims, *counts, proj)
+           j.delta, j.method, config.grid.dims, *counts, proj, float(config.ingest.frame_rate))
     return spark.createDataFrame([row], RUNS)
 
 
@@ -111,7 +111,7 @@ def mark_aborted(spark, out, run_ids, append=None) -> None:
     if not ids:
         return
     append = append or (lambda df, table: tables.append(df, out, table))
-    rows = [(r, RUN_ABORTED, *([None] * 18)) for r in ids]
+    rows = [(r, RUN_ABORTED, *([None] * (len(column_names(RUNS)) - 2))) for r in ids]
     append(spark.createDataFrame(rows, RUNS).withColumn("finished_at", F.current_timestamp()), "runs")
 
 

@@ -3,11 +3,14 @@
 Every row carries the ``run_id`` of the run that wrote it; a row counts only once its run is
 ``done`` (see :mod:`jobs.results`). A sequence's rows carry its ``version``: a file that changed
 is ingested again under the next version, and connections name the versions they were joined at.
+``sequences.features`` are at the library frame rate; ``source_frame_rate`` and ``source_frames``
+describe the file as recorded, and ``ingest_key`` the settings the features were made with.
 """
 from __future__ import annotations
 
 SEQUENCES = (
     "seq_id string, version int, subject string, source string, size long, mtime_ns long, sha256 string, "
+    "ingest_key string, source_frame_rate double, source_frames int, "
     "n_frames int, dim int, features array<float>, status string, error string, run_id string"
 )
 BLOCKS = (
@@ -26,7 +29,7 @@ RUNS = (
     "eps double, l int, delta double, method string, grid_dims int, sequences_total long, "
     "sequences_new long, sequences_error long, pairs_considered long, pairs_after_grid long, "
     "pairs_after_filter long, connectable_pairs long, connections long, seconds double, "
-    "projection array<double>"
+    "projection array<double>, frame_rate double"
 )
 # Sequence statuses: parsed, failed to parse (``error`` says why), file gone from the library.
 STATUS_OK, STATUS_ERROR, STATUS_REMOVED = "ok", "error", "removed"

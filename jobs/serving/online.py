@@ -375,22 +375,28 @@ def _read_summaries(out, features: dict, versions: dict, runs, delta: float) -> 
     return summaries
 
 
-def read_query_features(path, asf=None, npy: bool = False) -> np.ndarray:
+def read_query_features(path, asf=None, npy: bool = False, *, frame_rate: float | None = None,
+                        joint_map=None) -> tuple[np.ndarray, float | None, int]:
     """Read the features of a recording to query with: a motion file or a ``.npy`` matrix.
 
     Parameters
     ----------
     path : str or Path
-        AMC (or BVH) file, or ``.npy`` features if ``npy``.
+        AMC or BVH file, or ``.npy`` features if ``npy``.
     asf : str or Path, optional
-        Skeleton of an AMC file (default: ``NN.asf`` beside it).
+        Skeleton of an AMC file (default: the one :func:`wtsj_core.mocap.find_skeleton` finds).
     npy : bool
-        Read ``path`` as an ``(n_frames, 30)`` feature matrix.
+        Read ``path`` as an ``(n_frames, 30)`` feature matrix (taken to be at the library rate).
+    frame_rate : float, optional
+        The library frame rate to resample a motion file to (``RunParams.frame_rate``).
+    joint_map : mapping of str to str, optional
+        Body point -> joint name, for a rig the tables do not know.
 
     Returns
     -------
-    numpy.ndarray
-        ``(n_frames, d)`` float32.
+    tuple
+        ``(features, source_rate, source_frames)``: ``(n_frames, d)`` float32 features at
+        ``frame_rate``, and the recording's own frame rate (None for ``.npy``) and frame count.
 
     Raises
     ------
@@ -405,10 +411,13 @@ def read_query_features(path, asf=None, npy: bool = False) -> np.ndarray:
     if npy:
         from wtsj_core.feature_file import read_feature_file
 
-        return read_feature_file(path)
-    from wtsj_core.mocap import load_features
+        features = read_feature_file(path)
+        return features, None, len(features)
+    from wtsj_core.mocap import geometric_features, read_motion, resample_motion
 
-    return load_features(path, asf)
+    motion = read_motion(path, asf)
+    features = geometric_features(resample_motion(motion, frame_rate), joint_map=joint_map)
+    return features, motion.frame_rate, motion.n_frames
 
 
 @numba.njit(cache=True)

@@ -101,20 +101,21 @@ def source_frames(frames, source_rate: float, frame_rate: float, n_source: int |
     ----------
     frames : int or array_like of int
         0-based frames at the library rate (e.g. a connection's ``p_start``, ``p_end``).
-    source_rate : float
-        The source file's frames per second.
+    source_rate : float or array_like of float
+        The source file's frames per second (one per frame, or one for all).
     frame_rate : float
         The library's frames per second.
-    n_source : int, optional
-        Source frame count; results are clipped to ``[0, n_source - 1]``.
+    n_source : int or array_like, optional
+        Source frame count (one per frame, or one for all; ``inf`` means unknown); results
+        are clipped to ``[0, n_source - 1]``.
 
     Returns
     -------
     int or ndarray of int64
         The nearest 0-based source frame of each library frame (same shape as ``frames``).
     """
-    scaled = np.rint(np.asarray(frames, dtype=np.float64) * (source_rate / frame_rate))
+    scaled = np.rint(np.asarray(frames, dtype=np.float64) * (np.asarray(source_rate, dtype=np.float64) / frame_rate))
     if n_source is not None:
-        scaled = np.clip(scaled, 0, max(n_source - 1, 0))
+        scaled = np.clip(scaled, 0, np.maximum(np.asarray(n_source, dtype=np.float64) - 1, 0))
     result = scaled.astype(np.int64)
     return int(result) if result.ndim == 0 else result

@@ -1,0 +1,129 @@
+"""A library as found: CMU ASF/AMC beside BVH of three rigs at 30 and 120 fps, nested folders,
+a shared file stem, a broken file and an unknown rig, joined by the real Spark job.
+"""
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jobs.pipeline.run import run_all_pairs
+from jobs.results import read_table
+from wtsj_core.mocap import read_motion, resampled_frame_count
+
+from .conftest import SHARED
+from .spark_helpers import expected_connections, job_config, job_connections, library_features
+
+BVH = SHARED / "data" / "bvh"
+BANDAI_WALKS = ("dataset-1_walk_normal_001.bvh", "dataset-1_walk_active_001.bvh", "dataset-1_walk_tired_001.bvh")
+
+
+def _build(library: Path, cmu_dir: Path) -> dict[str, Path]:
+    """Lay out the mixed library; returns the sequence id each file should get."""
+    (library / "cmu" / "02").mkdir(parents=True)
+    # One .asf serves every .amc of its folder, whatever their names.
+    shutil.copy(cmu_dir / "subjects" / "02" / "02.asf", library / "cmu" / "02" / "02-walk.asf")
+    amc = (cmu_dir / "subjects" / "02" / "02_01.amc").read_bytes()
+    (library / "cmu" / "02" / "02_01-walk.amc").write_bytes(b"# exported for the library\n" + amc)
+    (library / "bandai").mkdir()
+    for name in BANDAI_WALKS:
+        shutil.copy(BVH / "bandai1" / name, library / "bandai" / name)
+    (library / "styles" / "xia").mkdir(parents=True)
+    shutil.copy(BVH / "xia" / "neutral_01_000.bvh", library / "styles" / "xia" / "neutral_01_000.bvh")
+    # The same stem twice: both files are named by their relative paths.
+    (library / "retakes").mkdir()
+    shutil.copy(BVH / "bandai1" / BANDAI_WALKS[0], library / "retakes" / BANDAI_WALKS[0])
+    broken = (BVH / "xia" / "old_13_000.bvh").read_bytes() + b"exported by a tool that appends notes\n"
+    (library / "broken.bvh").write_bytes(broken)
+    text = (BVH / "xia" / "sexy_01_000.bvh").read_text(encoding="latin-1")
+    (library / "odd_rig.bvh").write_text(text.replace("LeftUpLeg", "LThighJNT"), encoding="latin-1")
+    return {
+        "02_01-walk": library / "cmu" / "02" / "02_01-walk.amc",
+        f"bandai/{BANDAI_WALKS[0]}": library / "bandai" / BANDAI_WALKS[0],
+        f"retakes/{BANDAI_WALKS[0]}": library / "retakes" / BANDAI_WALKS[0],
+        **{Path(name).stem: library / "bandai" / name for name in BANDAI_WALKS[1:]},
+        "neutral_01_000": library / "styles" / "xia" / "neutral_01_000.bvh",
+    }
+
+
+@pytest.fixture(scope="module")
+def mixed(spark, tmp_path_factory, cmu_dir):
+    root = tmp_path_factory.mktemp("mixed")
+    library, out = root / "library", root / "out"
+    ids = _build(library, cmu_dir)
+    summary = run_all_pairs(spark, job_config(library, out))
+    return library, out, ids, summary
+
+
+def test_every_file_becomes_a_row_and_bad_files_say_why(mixed):
+    library, out, ids, summary = mixed
+    assert summary.status == "done" and summary.sequences_error == 2
+    rows = read_table(out, "sequences").set_index("seq_id")
+    assert set(rows.index) == set(ids) | {"broken", "odd_rig"}
+    broken, odd = rows.loc["broken"], rows.loc["odd_rig"]
+    assert broken.status == "error" and "more frame lines than 'Frames:" in broken.error
+    assert f"broken.bvh:{len((library / 'broken.bvh').read_bytes().splitlines())}:" in broken.error
+    assert odd.status == "error" and "no joint for body points lhip (LeftUpLeg)" in odd.error
+    assert "LThighJNT" in odd.error
+
+
+def test_rows_record_the_source_rate_and_frames_at_the_library_rate(mixed):
+    library, out, ids, _ = mixed
+    rows = read_table(out, "sequences").set_index("seq_id")
+    features = library_features(library)
+    for seq_id, path in ids.items():
+        row, motion = rows.loc[seq_id], read_motion(path)
+        assert row.status == "ok"
+        assert row.source_frame_rate == pytest.approx(motion.frame_rate)
+        assert row.source_frames == motion.n_frames
+        assert row.n_frames == resampled_frame_count(motion.n_frames, motion.frame_rate, 120.0)
+        np.testing.assert_array_equal(np.asarray(row.features, dtype=np.float32).reshape(row.n_frames, 30),
+                                      features[seq_id])
+    assert {round(rate) for rate in rows.source_frame_rate.dropna()} == {30, 120}
+
+
+def test_the_job_equals_the_core_over_every_pair_of_the_mixed_library(mixed, spark):
+    library, out, ids, _ = mixed
+    expected = expected_connections(library_features(library), 0.25, 60)
+    got = job_connections(spark, out)
+    assert len(got) == len(set(got)) and set(got) == expected
+    # Two copies of one trial connect along their whole length.
+    a, b = sorted(k for k in ids if k.endswith(BANDAI_WALKS[0]))
+    n = read_table(out, "sequences").set_index("seq_id").loc[a].n_frames
+    assert (a, b, 0, n - 1, 0, n - 1, n) in got
+
+
+def test_query_maps_connections_to_the_files_own_frames(mixed, cli):
+    _, out, ids, _ = mixed
+    query = sorted(k for k in ids if k.endswith(BANDAI_WALKS[0]))[0]
+    code, text, err = cli("query", query, "--out", out, "--format", "json", "--seconds")
+    assert code == 0 and err == ""
+    rows = json.loads(text)
+    assert rows
+    for r in rows:
+        # Library frames are at 120 fps; the Bandai file is at 30 fps: a quarter of the frame number.
+        assert r["query_file_start"] == round(r["query_start"] / 4)
+        assert r["query_start_s"] == pytest.approx(r["query_start"] / 120)
+    code, table, _ = cli("query", query, "--out", out, "--seconds")
+    assert code == 0 and "query file frames" in table and "s:" in table
+
+
+def test_another_library_rate_ingests_everything_again(mixed, spark, tmp_path):
+    library, out, ids, _ = mixed
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    summary = run_all_pairs(spark, job_config(library, copy, frame_rate=60.0, min_seconds=0.5))
+    assert summary.status == "done" and summary.sequences_new == len(ids)
+    rows = read_table(copy, "sequences")
+    current = rows.sort_values("version").drop_duplicates("seq_id", keep="last").set_index("seq_id")
+    assert set(current.version) == {2}  # every file again, the broken ones too
+    assert set(current.ingest_key) == {"frame_rate=60;up=auto;joints="}
+    for seq_id, path in ids.items():
+        motion = read_motion(path)
+        assert current.loc[seq_id].n_frames == resampled_frame_count(motion.n_frames, motion.frame_rate, 60.0)
+    expected = expected_connections(library_features(library, frame_rate=60.0), 0.25, 30)
+    assert set(job_connections(spark, copy, l=30)) == expected
+    assert run_all_pairs(spark, job_config(library, copy, frame_rate=60.0, min_seconds=0.5)).status == "nothing new"
