@@ -25,7 +25,11 @@ def test_resampling_equals_interpolating_each_coordinate_in_time(n, source, targ
     out = resample_motion(motion, target)
     times = np.arange(out.n_frames) / target
     assert out.n_frames == resampled_frame_count(n, source, target)
-    assert times[-1] <= (n - 1) / source + 1e-9 and (n - 1) / source - times[-1] < 1 / target + 1e-9
+    if out is motion:  # the same rate
+        assert abs(source - target) <= 1e-4 * target
+        return
+    # Within the recorded span (to a thousandth of a frame), and no frame short of its end.
+    assert times[-1] <= (n - 1) / source + 1e-3 / target and (n - 1) / source - times[-1] < 1 / target + 1e-9
     recorded = np.arange(n) / source
     flat = motion.positions.reshape(n, -1)
     expected = np.stack([np.interp(times, recorded, flat[:, k]) for k in range(flat.shape[1])], axis=1)
@@ -36,6 +40,14 @@ def test_resampling_equals_interpolating_each_coordinate_in_time(n, source, targ
 def test_same_rate_or_none_returns_the_motion_itself():
     motion = _motion(50, 120.0)
     assert resample_motion(motion, None) is motion and resample_motion(motion, 120.0) is motion
+    # A BVH frame time rounded to 6 digits is still the same rate.
+    rounded = _motion(50, 1 / 0.008333)
+    assert resample_motion(rounded, 120.0) is rounded and resampled_frame_count(50, 1 / 0.008333, 120.0) == 50
+
+
+def test_a_rounded_30_fps_frame_time_keeps_every_frame():
+    # "Frame Time: 0.0333333" is 30.000003 fps: 128 frames are 127 / 30 s, 509 frames at 120 fps.
+    assert resampled_frame_count(128, 1 / 0.0333333, 120.0) == 509
 
 
 @given(n=st.integers(1, 400), source=RATES, target=RATES)

@@ -16,6 +16,10 @@ from ..resample import resample_frames
 from .motion import Motion
 
 
+# Frame rates closer than this (relative) are the same rate: a BVH "Frame Time: 0.008333" is 120 fps.
+SAME_RATE = 1e-4
+
+
 def check_frame_rate(frame_rate: float, what: str = "frame rate") -> float:
     """Validate a frame rate.
 
@@ -55,10 +59,14 @@ def resampled_frame_count(n_frames: int, source_rate: float, frame_rate: float) 
     -------
     int
         ``floor((n_frames - 1) * frame_rate / source_rate) + 1``: every output frame lies
-        within the recorded time span (a tiny tolerance absorbs rounding of the rates).
+        within the recorded time span. Files store a rounded frame time (``0.0333333`` for
+        30 fps), so the span gets a tolerance of a thousandth of a frame; rates within
+        ``SAME_RATE`` of each other count as equal.
     """
+    if math.isclose(source_rate, frame_rate, rel_tol=SAME_RATE):
+        return int(n_frames)
     span = (n_frames - 1) * frame_rate / source_rate
-    return int(math.floor(span + 1e-9)) + 1
+    return int(math.floor(span + 1e-3)) + 1
 
 
 def resample_motion(motion: Motion, frame_rate: float | None) -> Motion:
@@ -69,7 +77,8 @@ def resample_motion(motion: Motion, frame_rate: float | None) -> Motion:
     motion : Motion
         The source motion.
     frame_rate : float or None
-        Frames per second wanted; None (or the motion's own rate) returns ``motion`` itself.
+        Frames per second wanted; None, or the motion's own rate (within ``SAME_RATE``),
+        returns ``motion`` itself.
 
     Returns
     -------
@@ -80,7 +89,7 @@ def resample_motion(motion: Motion, frame_rate: float | None) -> Motion:
     if frame_rate is None:
         return motion
     frame_rate = check_frame_rate(frame_rate)
-    if math.isclose(frame_rate, motion.frame_rate, rel_tol=1e-9):
+    if math.isclose(frame_rate, motion.frame_rate, rel_tol=SAME_RATE):
         return motion
     n_out = resampled_frame_count(motion.n_frames, motion.frame_rate, frame_rate)
     at = np.minimum(np.arange(n_out) * (motion.frame_rate / frame_rate), motion.n_frames - 1)
