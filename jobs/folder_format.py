@@ -12,7 +12,7 @@ import uuid
 from pathlib import Path
 
 FORMAT_NAME = "wtsj-results"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 MARKER = "_wtsj.json"
 # Names a folder may hold before the first run claims it (an empty folder, or one a failed first
 # claim left): everything else means another tool's data.

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from wtsj_core import join_sequences, l_eps_join, summarize
 
-from .naive import naive_l_eps_join
+from .naive import naive_join_matrix, naive_l_eps_join
 from .smooth import plant, random_walk
 
 
@@ -95,3 +95,55 @@ def test_bad_delta_raises(delta):
 def test_sequences_shorter_than_l():
     P = random_walk(np.random.default_rng(14), 30, 3)
     assert l_eps_join(P, P, 0.5, 31, delta=0.1) == []
+
+
+# -- the block-level pre-test of the Spark join stage ------------------------------------------
+def brute_force_block_rectangles(sP, sQ, eps, l) -> bool:
+    """Mark every block pair within the block threshold as an all-ones frame rectangle (by the
+    definition, one distance at a time) and look for an l-connection with the BFS reference."""
+    from wtsj_core.blockwise import block_threshold
+
+    limit = block_threshold(eps, sP.delta, sQ.delta)
+    M = np.zeros((sP.n_frames, sQ.n_frames), dtype=bool)
+    for a in range(sP.n_blocks):
+        for b in range(sQ.n_blocks):
+            if float(np.sqrt(np.sum((sP.refs[a] - sQ.refs[b]) ** 2))) <= limit * (1 + 1e-6):
+                M[sP.start[a] : sP.end[a] + 1, sQ.start[b] : sQ.end[b] + 1] = True
+    return len(naive_join_matrix(M, l)) > 0
+
+
+@given(smooth_pairs(max_len=120), params)
+def test_pre_test_never_rejects_a_pair_the_join_connects(pair, eps_l_delta):
+    from wtsj_core.blockwise import blocks_may_connect
+
+    P, Q = pair
+    eps, l, delta = eps_l_delta
+    sP, sQ = summarize(P, delta), summarize(Q, delta)
+    may = blocks_may_connect(sP, sQ, eps, l)
+    if not may:
+        assert naive_l_eps_join(P, Q, eps, l) == []
+    # Every frame pair that matches lies in a block pair within the threshold: if the all-ones
+    # rectangles of those block pairs hold no l-connection, the pre-test must say no, and if
+    # they hold one, it must say yes (it is Lemma 4.1 on exactly that matrix).
+    if may != brute_force_block_rectangles(sP, sQ, eps, l):
+        # The filter is a necessary condition on the rectangles, not an exact one: it may keep a
+        # pair whose rectangles hold no connection, never drop one whose rectangles do.
+        assert may and not brute_force_block_rectangles(sP, sQ, eps, l)
+
+
+def test_pre_test_on_every_pair_of_the_cmu_library(cmu_dir):
+    from wtsj_core.blockwise import blocks_may_connect
+    from wtsj_core.mocap import iter_library, load_features
+
+    feats = {s: load_features(p).astype(np.float64) for s, p in iter_library(cmu_dir)}
+    sums = {s: summarize(f, 0.1) for s, f in feats.items()}
+    kept = rejected = 0
+    ids = sorted(feats)
+    for i, a in enumerate(ids):
+        for b in ids[i + 1:]:
+            if blocks_may_connect(sums[a], sums[b], 0.25, 60):
+                kept += 1
+            else:
+                rejected += 1
+                assert l_eps_join(feats[a], feats[b], 0.25, 60) == []
+    assert kept and rejected  # both outcomes occur on real data

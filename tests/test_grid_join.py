@@ -1,4 +1,9 @@
-"""The grid-bucketed block self-join finds exactly the block pairs a brute-force test finds."""
+"""The grid-bucketed self-join emits exactly the sequence pairs whose blocks share or touch a cell.
+
+Two references are compared by the definition (coordinates of the projection, cells of side
+``eps + 2 delta``, Chebyshev distance of cells <= 1), and every pair with a block pair within the
+block threshold must be among the candidates (projections never increase distances).
+"""
 from __future__ import annotations
 
 import itertools
@@ -6,9 +11,10 @@ import itertools
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from jobs.pipeline.caching import CacheScope
-from jobs.pipeline.grid_join import fit_block_projection, grid_block_pairs
+from jobs.pipeline.grid_join import fit_block_projection, grid_candidate_pairs, row_shares
 from wtsj_core.grid import cell_side, neighbour_cell_pairs
 from jobs.pipeline.schemas import BLOCKS, column_names
 from wtsj_core import summarize
@@ -41,13 +47,24 @@ def brute_force(refs_by_seq, new=None) -> set:
     return found
 
 
-def grid_pairs(spark, refs_by_seq, projection, new=None) -> list:
+def neighbouring_pairs(refs_by_seq, projection, new=None) -> set:
+    """Sequence pairs with two blocks in equal or adjacent cells, cell by cell, by the definition."""
+    side = cell_side(EPS, DELTA)
+    cells = {s: [tuple(int(np.floor(float(np.dot(r.astype(np.float32).astype(np.float64), axis)) / side))
+                       for axis in projection) for r in refs] for s, refs in refs_by_seq.items()}
+    found = set()
+    for a, b in itertools.combinations(sorted(refs_by_seq), 2):
+        if new is not None and a not in new and b not in new:
+            continue
+        if any(max(abs(x - y) for x, y in zip(p, q)) <= 1 for p in cells[a] for q in cells[b]):
+            found.add((a, b))
+    return found
+
+
+def grid_pairs(spark, refs_by_seq, projection, new=None, partitions=3) -> list:
     df = spark.createDataFrame(blocks_frame(refs_by_seq), BLOCKS)
-    with CacheScope() as cache:
-        rows = grid_block_pairs(spark, df, EPS, DELTA, projection, new, cache=cache).collect()
-    for r in rows:
-        assert r.len_a == 2 and r.len_b == 2
-    return [(r.seq_a, r.blk_a, r.seq_b, r.blk_b) for r in rows]
+    rows = grid_candidate_pairs(spark, df, EPS, DELTA, projection, new, partitions=partitions).collect()
+    return [(r.seq_a, r.seq_b) for r in rows]
 
 
 @pytest.fixture(scope="module")
@@ -61,19 +78,45 @@ def walk_refs():
     return refs
 
 
+def close_pairs(refs_by_seq, new=None) -> set:
+    return {(a, b) for a, _, b, _ in brute_force(refs_by_seq, new)}
+
+
 @pytest.mark.parametrize("dims", [1, 3])
-def test_grid_join_equals_brute_force_on_walks(spark, walk_refs, dims):
+def test_grid_join_equals_the_definition_on_walks_and_keeps_every_close_pair(spark, walk_refs, dims):
     df = spark.createDataFrame(blocks_frame(walk_refs), BLOCKS)
     projection = fit_block_projection(df, dims, seed=dims)
     got = grid_pairs(spark, walk_refs, projection)
-    expected = brute_force(walk_refs)
-    assert len(got) == len(set(got)) and set(got) == expected and len(expected) > 100
+    assert len(got) == len(set(got)) and all(a < b for a, b in got)
+    assert set(got) == neighbouring_pairs(walk_refs, projection)
+    assert set(got) >= close_pairs(walk_refs) and close_pairs(walk_refs)
 
 
 def test_incremental_grid_join_keeps_only_pairs_with_a_new_sequence(spark, walk_refs):
     projection = np.eye(30)[:2]
     got = grid_pairs(spark, walk_refs, projection, new=["s1", "s4"])
-    assert len(got) == len(set(got)) and set(got) == brute_force(walk_refs, new={"s1", "s4"})
+    assert len(got) == len(set(got)) and set(got) == neighbouring_pairs(walk_refs, projection, new={"s1", "s4"})
+    assert set(got) >= close_pairs(walk_refs, new={"s1", "s4"})
+
+
+@given(seed=st.integers(0, 2**32 - 1), n_seqs=st.integers(2, 9), parts=st.integers(1, 7))
+@settings(max_examples=15)
+def test_grid_join_equals_the_definition_on_random_clouds(spark, seed, n_seqs, parts):
+    # Scattered references in a few dimensions, some far apart: pairs both in and out.
+    rng = np.random.default_rng(seed)
+    refs = {f"q{k}": np.clip(rng.normal(rng.uniform(0, 1, 30), 0.3, (int(rng.integers(1, 6)), 30)), 0, 1)
+            for k in range(n_seqs)}
+    projection = np.linalg.qr(rng.normal(size=(30, 2)))[0].T
+    got = grid_pairs(spark, refs, projection, partitions=parts)
+    assert len(got) == len(set(got)) and set(got) == neighbouring_pairs(refs, projection)
+    assert set(got) >= close_pairs(refs)
+
+
+@given(n=st.integers(1, 300), parts=st.integers(1, 40))
+def test_row_shares_cover_every_row_once_with_balanced_pairs(n, parts):
+    shares = row_shares(n, parts)
+    assert [a for a, _ in shares] == [0] + [b for _, b in shares[:-1]] and shares[-1][1] == n
+    assert len(shares) <= parts
 
 
 def test_pairs_on_cell_boundaries_and_at_exactly_the_threshold(spark):
@@ -98,8 +141,8 @@ def test_pairs_on_cell_boundaries_and_at_exactly_the_threshold(spark):
             refs.append(ref)
         points[name] = np.array(refs)
     got = grid_pairs(spark, points, np.eye(30)[:3])
-    expected = brute_force(points)
-    assert len(got) == len(set(got)) and set(got) == expected and len(expected) > 50
+    assert len(got) == len(set(got)) and set(got) == neighbouring_pairs(points, np.eye(30)[:3])
+    assert set(got) >= close_pairs(points) and close_pairs(points)
 
 
 def test_neighbour_cell_pairs_are_unordered_and_complete():

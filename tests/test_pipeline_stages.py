@@ -2,12 +2,12 @@
 
 * ingest:      the rows equal ``np.load`` / ``load_features`` of each file, bad files become error rows;
 * summarize:   the blocks equal the literal Alg. 5 of :func:`tests.naive.naive_summarize`;
-* pair_filter: every pair whose matched blocks, expanded to all-ones frame rectangles, hold an
-               l-connection (brute-force BFS) survives; hopeless pairs are dropped;
 * join_pairs:  the connections read back from a Delta ``sequences`` table equal the BFS reference
-               :func:`tests.naive.naive_l_eps_join` on every pair.
+               :func:`tests.naive.naive_l_eps_join` on every pair, and every connectable pair
+               passed the block-level pre-test and was refined.
 
-The grid join (stage 3) is covered by ``tests/test_grid_join.py``.
+The grid join (stage 3) is covered by ``tests/test_grid_join.py``, the block-level pre-test by
+``tests/test_blockwise.py``.
 """
 from __future__ import annotations
 
@@ -20,15 +20,15 @@ import numpy as np
 import pandas as pd
 
 from jobs.pipeline.ingest import ingest
-from jobs.pipeline.join_pairs import join_candidate_pairs
-from jobs.pipeline.pair_filter import filter_pairs
-from jobs.pipeline.schemas import BLOCK_PAIRS, CANDIDATE_PAIRS, CONNECTIONS, SEQUENCES
+from jobs.pipeline.grid_join import CANDIDATES
+from jobs.pipeline.join_pairs import connection_rows, join_candidate_pairs
+from jobs.pipeline.schemas import CONNECTIONS, SEQUENCES
 from jobs.pipeline.summarize import summarize_sequences
 from jobs.pipeline.tables import append
 from wtsj_core.mocap import load_features
 
 from .mocap_helpers import SAMPLE, SAMPLE_FRAMES
-from .naive import naive_join_matrix, naive_l_eps_join, naive_summarize
+from .naive import naive_l_eps_join, naive_summarize
 from .smooth import plant, random_walk
 
 
@@ -111,51 +111,7 @@ def test_summarize_equals_literal_alg5_per_sequence(spark):
             assert np.array_equal(np.asarray(r.ref, dtype=np.float32), P[r.ref_index])
 
 
-# -- stage 4: pair_filter -------------------------------------------------------------------------
-def brute_force_connectable(matched, lengths_a, lengths_b, l) -> bool:
-    """Expand every matched block pair to an all-ones frame rectangle; is there an l-connection?"""
-    off_a = np.concatenate([[0], np.cumsum(lengths_a)])
-    off_b = np.concatenate([[0], np.cumsum(lengths_b)])
-    M = np.zeros((off_a[-1], off_b[-1]), dtype=bool)
-    for i, j in matched:
-        M[off_a[i] : off_a[i + 1], off_b[j] : off_b[j + 1]] = True
-    return len(naive_join_matrix(M, l)) > 0
-
-
-def test_pair_filter_keeps_every_connectable_pair_and_drops_hopeless_ones(spark):
-    """Survivors contain every brute-force connectable pair; too-short and scattered pairs are dropped."""
-    l = 40
-    ten = [10] * 10
-    cases = {  # (seq_a, seq_b): (matched (blk_a, blk_b), block lengths of a, block lengths of b)
-        ("a", "diag"): ([(k, k) for k in range(5)], ten, ten),  # a 50-frame diagonal
-        ("a", "short"): ([(3, 4), (4, 5)], ten, ten),  # 20 frames only
-        ("a", "scattered"): ([(0, 5), (2, 0), (4, 3), (6, 7), (8, 1)], ten, ten),  # 50 rows, none adjacent
-        # warped staircase: 30x5, 5x30, 10x10 rectangles chained corner to corner, 45 frames each way
-        ("b", "warped"): ([(1, 2), (2, 3), (3, 4)], [4, 30, 5, 10], [7, 3, 5, 30, 10]),
-        # the same staircase without its last step: 35 frames, too short
-        ("b", "warped_short"): ([(1, 2), (2, 3)], [4, 30, 5, 10], [7, 3, 5, 30, 10]),
-    }
-    rows = [
-        (a, i, la[i], b, j, lb[j])
-        for (a, b), (matched, la, lb) in cases.items() for i, j in matched
-    ]
-    df = spark.createDataFrame(pd.DataFrame(rows, columns=[c.split()[0] for c in BLOCK_PAIRS.split(", ")]),
-                               BLOCK_PAIRS)
-    got = filter_pairs(df, l).collect()
-    survivors = {(r.seq_a, r.seq_b): r.block_pairs for r in got}
-
-    connectable = {pair for pair, (matched, la, lb) in cases.items() if brute_force_connectable(matched, la, lb, l)}
-    assert connectable == {("a", "diag"), ("b", "warped")}  # the reference itself is not vacuous
-    assert len(got) == len(survivors)  # one row per surviving pair
-    assert set(survivors) >= connectable
-    # Lemma 4.1: no run of consecutive matched rows (or columns) weighs l frames -> dropped.
-    for hopeless in (("a", "short"), ("a", "scattered"), ("b", "warped_short")):
-        assert hopeless not in survivors
-    for pair, count in survivors.items():
-        assert count == len(cases[pair][0])
-
-
-# -- stage 5: join_pairs --------------------------------------------------------------------------
+# -- stage 4: join_pairs --------------------------------------------------------------------------
 def test_join_candidate_pairs_equals_naive_join_over_every_pair(spark, tmp_path):
     """Connections read via the Delta sequences table equal the BFS reference on every pair, exactly."""
     eps, l, delta = 0.25, 20, 0.1
@@ -174,9 +130,13 @@ def test_join_candidate_pairs_equals_naive_join_over_every_pair(spark, tmp_path)
     append(spark.createDataFrame(rows, SEQUENCES), str(out), "sequences")
 
     pairs = list(itertools.combinations(sorted(feats), 2))
-    pairs_df = spark.createDataFrame([(a, b, 1) for a, b in pairs], CANDIDATE_PAIRS)
+    pairs_df = spark.createDataFrame(pairs, CANDIDATES)
     versions = dict.fromkeys(feats, 2)
-    got_rows = join_candidate_pairs(pairs_df, str(out), eps, l, delta, "flood", "r1", 2, versions, {"r0"}).collect()
+    results = join_candidate_pairs(pairs_df, str(out), eps, l, delta, "flood", 4, versions, {"r0"})
+    got_rows = connection_rows(results, eps, l, delta, "r1").collect()
+    # One result row per pair that passed the block-level pre-test; a connectable pair was refined.
+    passed = {(r.seq_a, r.seq_b): r for r in results.collect()}
+    assert len(passed) == len(results.collect()) and set(passed) <= set(pairs)
 
     expected = set()
     for a, b in pairs:
@@ -188,6 +148,8 @@ def test_join_candidate_pairs_equals_naive_join_over_every_pair(spark, tmp_path)
     got = [(r.seq_a, r.seq_b, r.a_start, r.a_end, r.b_start, r.b_end) for r in got_rows]
     assert len(got) == len(set(got)), "duplicate connection rows"
     assert set(got) == expected
+    for a, b, *_ in expected:
+        assert passed[(a, b)].refined and len(passed[(a, b)].found) > 0
     for r in got_rows:
         a_len, b_len = r.a_end - r.a_start + 1, r.b_end - r.b_start + 1
         assert r.score == min(a_len, b_len) and r.score >= l

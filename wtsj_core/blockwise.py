@@ -111,6 +111,57 @@ def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float) -> tupl
     return out, int(computed)
 
 
+# The pre-test widens the block threshold a little more: it may keep extra block pairs, never lose one.
+_PRETEST_SLACK = 1e-6
+
+
+@numba.njit(cache=True)
+def _reference_matches(refs_p, refs_q, limit2):
+    # Block pairs whose references are within sqrt(limit2), each distance summed until it exceeds.
+    m, n, d = refs_p.shape[0], refs_q.shape[0], refs_p.shape[1]
+    out = np.zeros((m, n), dtype=np.uint8)
+    for a in range(m):
+        for b in range(n):
+            total = 0.0
+            for k in range(d):
+                diff = refs_p[a, k] - refs_q[b, k]
+                total += diff * diff
+                if total > limit2:
+                    break
+            if total <= limit2:
+                out[a, b] = 1
+    return out
+
+
+def blocks_may_connect(sP: Summary, sQ: Summary, eps: float, l: int) -> bool:
+    """Cheap pre-test of a pair: the block-level filter (Lemma 4.1) on block references alone.
+
+    It sees the same blocks as :func:`wtsj_core.join_trusted`, with a block threshold widened by
+    a relative ``1e-6``, so it keeps a superset of the join's matching block pairs; the filter
+    only keeps more regions for more matches. So when it says False, the join of the pair
+    returns nothing, and the caller may skip it. One compiled pass, no frames touched.
+
+    Parameters
+    ----------
+    sP, sQ : Summary
+        Summaries of the two sequences.
+    eps : float
+        Frame matching threshold.
+    l : int
+        Minimum score in frames.
+
+    Returns
+    -------
+    bool
+        False if no l-connection can exist.
+    """
+    if l > sP.n_frames or l > sQ.n_frames:
+        return False
+    limit = block_threshold(eps, sP.delta, sQ.delta) * (1.0 + _PRETEST_SLACK)
+    B = _reference_matches(sP.refs, sQ.refs, limit * limit)
+    return _candidate_regions(B, l, sP.lengths, sQ.lengths).shape[0] > 0
+
+
 def matched_blocks_may_connect(blk_a, blk_b, len_a, len_b, l: int) -> bool:
     """Block-level filter (Lemma 4.1 with block lengths) on a sparse set of matched block pairs.
 

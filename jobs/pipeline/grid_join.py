@@ -1,26 +1,25 @@
-"""Stage 3: grid-bucketed spatial self-join of block references -> matching block pairs.
+"""Stage 3: grid-bucketed spatial self-join of block references -> candidate sequence pairs.
 
 References are projected onto k orthonormal axes (the leading principal axes of a sample of the
 references); projections never increase distances, so two references within ``t = eps + 2 delta``
-fall in the same or adjacent cells of side ``t``. Cells meet their 3^k neighbours through an
-equi-join on cell keys; inside each pair of neighbouring cells the exact 30-dim test keeps the
-block pairs within ``t`` (the same exact test the core's block-wise join uses).
+fall in the same or adjacent cells of side ``t``. Each sequence occupies a few cells; two
+sequences are a candidate pair when one occupies a cell equal or adjacent to a cell of the other.
+The join works on cell *occupancy*, not on block pairs: each sequence becomes two bit sets over
+the occupied cells (its cells, and their neighbourhood), and tasks test their share of the
+sequence pairs with a compiled AND of bit sets. It emits each candidate pair once, never a block
+pair; the exact block tests and the block-level filter run per pair in the join stage.
 """
 from __future__ import annotations
 
 from collections.abc import Iterator
 
+import numba
 import numpy as np
 import pandas as pd
 
-from wtsj_core.blockwise import block_threshold
 from wtsj_core.grid import PROJECTION_SAMPLE, cell_keys, cell_side, fit_projection, neighbour_cell_pairs
-from wtsj_core.matching import matching_matrix_trusted
 
-from .caching import CacheScope
-from .schemas import BLOCK_PAIRS
-
-_CHUNK = 4096  # rows of one cell pair's exact test per matrix
+CANDIDATES = "seq_a string, seq_b string"
 
 
 def fit_block_projection(blocks_df, dims: int, seed: int = 0, expected_rows: int | None = None) -> np.ndarray:
@@ -53,13 +52,144 @@ def fit_block_projection(blocks_df, dims: int, seed: int = 0, expected_rows: int
     return fit_projection(np.asarray(refs, dtype=np.float64), dims, seed)
 
 
+def sequence_cells(blocks_df, eps: float, delta: float, projection: np.ndarray) -> pd.DataFrame:
+    """The grid cells each sequence's block references occupy (a map, then a distinct).
+
+    Parameters
+    ----------
+    blocks_df : pyspark.sql.DataFrame
+        Rows of the ``blocks`` schema (one delta).
+    eps, delta : float
+        Join parameters (cell side ``eps + 2 delta``).
+    projection : numpy.ndarray
+        ``(k, d)`` orthonormal rows from :func:`fit_block_projection`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``seq_id``, ``cell`` (comma-joined integer cell coordinates), one row per occupied cell.
+    """
+    side = cell_side(eps, delta)
+
+    def with_cells(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
+        for b in batches:
+            if len(b):
+                keys = cell_keys(np.stack(b["ref"].to_numpy()), projection, side)
+                yield pd.DataFrame({"seq_id": b["seq_id"].to_numpy(), "cell": [_key(k) for k in keys]})
+
+    cells = blocks_df.select("seq_id", "ref").mapInPandas(with_cells, "seq_id string, cell string").distinct()
+    return cells.toPandas()
+
+
 def _key(cell) -> str:
     return ",".join(str(int(c)) for c in cell)
 
 
-def grid_block_pairs(spark, blocks_df, eps: float, delta: float, projection: np.ndarray, new_ids=None, *,
-                     cache: CacheScope):
-    """All pairs of blocks of different sequences whose references are within ``eps + 2 delta``.
+def occupancy_bits(cells: pd.DataFrame) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Bit sets of the occupancy join: each sequence's cells, and the cells next to them.
+
+    Parameters
+    ----------
+    cells : pandas.DataFrame
+        ``seq_id``, ``cell`` rows from :func:`sequence_cells`.
+
+    Returns
+    -------
+    tuple
+        ``(seq_ids, own, near)``: sequence ids sorted; ``own[s]`` and ``near[s]`` are uint64 words
+        of bit sets over the occupied cells: the cells of ``seq_ids[s]``, and every occupied cell
+        equal or adjacent (Chebyshev distance <= 1) to one of them.
+    """
+    seq_ids = sorted(set(cells.seq_id))
+    names = sorted(set(cells.cell))
+    index = {name: k for k, name in enumerate(names)}
+    words = max(1, (len(names) + 63) // 64)
+    neighbours: list[list[int]] = [[k] for k in range(len(names))]
+    coords = [tuple(int(v) for v in name.split(",")) for name in names]
+    for a, b in neighbour_cell_pairs(coords):
+        ia, ib = index[_key(a)], index[_key(b)]
+        if ia != ib:
+            neighbours[ia].append(ib)
+            neighbours[ib].append(ia)
+    position = {seq_id: k for k, seq_id in enumerate(seq_ids)}
+    own = np.zeros((len(seq_ids), words), dtype=np.uint64)
+    near = np.zeros((len(seq_ids), words), dtype=np.uint64)
+    for seq_id, name in zip(cells.seq_id, cells.cell):
+        s, c = position[seq_id], index[name]
+        own[s, c // 64] |= np.uint64(1) << np.uint64(c % 64)
+        for n in neighbours[c]:
+            near[s, n // 64] |= np.uint64(1) << np.uint64(n % 64)
+    return seq_ids, own, near
+
+
+@numba.njit(cache=True)
+def _pairs_of_rows(own, near, is_new, first, last, only_new):
+    # Pairs (a, b), first <= a < last, a < b, with near[a] & own[b] != 0 (and one of them new).
+    n, words = own.shape
+    count = 0
+    for a in range(first, last):
+        for b in range(a + 1, n):
+            if only_new and not (is_new[a] or is_new[b]):
+                continue
+            for w in range(words):
+                if near[a, w] & own[b, w]:
+                    count += 1
+                    break
+    out = np.empty((count, 2), dtype=np.int64)
+    k = 0
+    for a in range(first, last):
+        for b in range(a + 1, n):
+            if only_new and not (is_new[a] or is_new[b]):
+                continue
+            for w in range(words):
+                if near[a, w] & own[b, w]:
+                    out[k, 0] = a
+                    out[k, 1] = b
+                    k += 1
+                    break
+    return out
+
+
+def occupancy_pairs(own: np.ndarray, near: np.ndarray, is_new: np.ndarray | None = None,
+                    rows: tuple[int, int] | None = None) -> np.ndarray:
+    """Index pairs ``(a, b)``, ``a < b``, of sequences in equal or adjacent cells.
+
+    Parameters
+    ----------
+    own, near : numpy.ndarray
+        Bit sets from :func:`occupancy_bits`.
+    is_new : numpy.ndarray of bool, optional
+        Keep only pairs with at least one new sequence (incremental runs).
+    rows : (int, int), optional
+        Only ``a`` in ``[first, last)`` (one task's share).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k, 2)`` int64, sorted.
+    """
+    n = own.shape[0]
+    first, last = rows if rows is not None else (0, n)
+    flags = np.ones(n, dtype=np.bool_) if is_new is None else np.asarray(is_new, dtype=np.bool_)
+    return _pairs_of_rows(own, near, flags, int(first), int(last), is_new is not None)
+
+
+def row_shares(n: int, parts: int) -> list[tuple[int, int]]:
+    """Split rows ``0..n-1`` of the upper triangle into ``parts`` runs of about equal pair counts."""
+    work = np.arange(n - 1, -1, -1, dtype=np.float64)  # pairs (a, b > a) of row a
+    cumulative = np.concatenate([[0.0], np.cumsum(work)])
+    bounds = np.searchsorted(cumulative, np.linspace(0, cumulative[-1], parts + 1), side="left")
+    bounds[0], bounds[-1] = 0, n
+    bounds = np.unique(bounds)
+    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def grid_candidate_pairs(spark, blocks_df, eps: float, delta: float, projection: np.ndarray, new_ids=None, *,
+                         partitions: int = 8):
+    """Candidate sequence pairs: those with block references in equal or adjacent grid cells.
+
+    Every pair with two block references within ``eps + 2 delta`` is among them (projections
+    never increase distances), so no pair that can hold an l-connection is lost.
 
     Parameters
     ----------
@@ -71,80 +201,28 @@ def grid_block_pairs(spark, blocks_df, eps: float, delta: float, projection: np.
     projection : numpy.ndarray
         ``(k, d)`` orthonormal rows from :func:`fit_block_projection`.
     new_ids : collection of str, optional
-        Only pairs involving at least one of these sequences are produced (incremental runs).
-    cache : CacheScope
-        Holds the blocks with their cells (read twice) until the caller's scope closes.
+        Only pairs involving at least one of these sequences (incremental runs).
+    partitions : int
+        Tasks that test the pairs.
 
     Returns
     -------
     pyspark.sql.DataFrame
-        ``block_pairs`` rows oriented ``seq_a < seq_b``, each matching block pair exactly once.
+        ``(seq_a, seq_b)`` with ``seq_a < seq_b``, each candidate pair once.
     """
-    from pyspark.sql import functions as F
+    cells = sequence_cells(blocks_df, eps, delta, projection)
+    if cells.empty:
+        return spark.createDataFrame([], CANDIDATES)
+    seq_ids, own, near = occupancy_bits(cells)
+    is_new = None if new_ids is None else np.isin(np.array(seq_ids, dtype=object), sorted(set(new_ids)))
+    ids = np.array(seq_ids, dtype=object)
+    shares = row_shares(len(seq_ids), max(1, partitions))
 
-    threshold = block_threshold(eps, delta, delta)
-    side = cell_side(eps, delta)
-    new = None if new_ids is None else sorted(set(new_ids))
+    def pairs_of_shares(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
+        for batch in batches:
+            for first, last in zip(batch["first"], batch["last"]):
+                found = occupancy_pairs(own, near, is_new, (first, last))
+                yield pd.DataFrame({"seq_a": ids[found[:, 0]], "seq_b": ids[found[:, 1]]})
 
-    def with_cells(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
-        for b in batches:
-            if len(b) == 0:
-                continue
-            keys = cell_keys(np.stack(b["ref"].to_numpy()), projection, side)
-            b = b.assign(len=(b["end"] - b["start"] + 1).astype(np.int32), cell=[_key(k) for k in keys])
-            yield b[["seq_id", "block_idx", "len", "ref", "cell"]]
-
-    celled = cache.persist(blocks_df.mapInPandas(
-        with_cells, "seq_id string, block_idx int, len int, ref array<float>, cell string"
-    ))
-    cells = [tuple(int(v) for v in r.cell.split(",")) for r in celled.select("cell").distinct().collect()]
-    pair_rows = [(i, _key(a), _key(b)) for i, (a, b) in enumerate(neighbour_cell_pairs(cells))]
-    if not pair_rows:
-        return spark.createDataFrame([], BLOCK_PAIRS)
-    cell_pairs = spark.createDataFrame(pair_rows, "pair_id long, cell_a string, cell_b string")
-    side_a = celled.join(F.broadcast(cell_pairs), celled.cell == cell_pairs.cell_a).withColumn("side", F.lit(0))
-    side_b = (
-        celled.join(F.broadcast(cell_pairs.where("cell_a != cell_b")), celled.cell == cell_pairs.cell_b)
-        .withColumn("side", F.lit(1))
-    )
-    cols = ["pair_id", "side", "seq_id", "block_idx", "len", "ref"]
-    both = side_a.select(*cols).unionByName(side_b.select(*cols))
-
-    def exact_pairs(group: pd.DataFrame) -> pd.DataFrame:
-        return _exact_pairs(group, threshold, eps, new)
-
-    result = both.groupBy("pair_id").applyInPandas(exact_pairs, BLOCK_PAIRS)
-    return result
-
-
-def _exact_pairs(group: pd.DataFrame, threshold: float, eps: float, new) -> pd.DataFrame:
-    a = group[group.side == 0]
-    b = group[group.side == 1]
-    same_cell = len(b) == 0
-    if same_cell:
-        b = a
-    seq_x, seq_y = a.seq_id.to_numpy(), b.seq_id.to_numpy()
-    refs_x = np.stack(a.ref.to_numpy()).astype(np.float64)
-    refs_y = np.stack(b.ref.to_numpy()).astype(np.float64)
-    new_x = np.isin(seq_x, new) if new is not None else np.ones(len(a), bool)
-    new_y = np.isin(seq_y, new) if new is not None else np.ones(len(b), bool)
-    found = []
-    for start in range(0, len(a), _CHUNK):
-        M = matching_matrix_trusted(refs_x[start : start + _CHUNK], refs_y, threshold)
-        xi, yi = np.nonzero(M)
-        xi += start
-        keep = seq_x[xi] != seq_y[yi]
-        keep &= new_x[xi] | new_y[yi]
-        if same_cell:
-            keep &= seq_x[xi] < seq_y[yi]
-        found.append((xi[keep], yi[keep]))
-    xi = np.concatenate([f[0] for f in found]) if found else np.zeros(0, int)
-    yi = np.concatenate([f[1] for f in found]) if found else np.zeros(0, int)
-    swap = seq_x[xi] > seq_y[yi]
-    bx, lx = a.block_idx.to_numpy()[xi], a.len.to_numpy()[xi]
-    by, ly = b.block_idx.to_numpy()[yi], b.len.to_numpy()[yi]
-    return pd.DataFrame({
-        "seq_a": np.where(swap, seq_y[yi], seq_x[xi]), "blk_a": np.where(swap, by, bx).astype(np.int32),
-        "len_a": np.where(swap, ly, lx).astype(np.int32), "seq_b": np.where(swap, seq_x[xi], seq_y[yi]),
-        "blk_b": np.where(swap, bx, by).astype(np.int32), "len_b": np.where(swap, lx, ly).astype(np.int32),
-    })
+    work = spark.createDataFrame(pd.DataFrame(shares, columns=["first", "last"])).repartition(len(shares))
+    return work.mapInPandas(pairs_of_shares, CANDIDATES)

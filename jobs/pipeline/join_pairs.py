@@ -1,12 +1,17 @@
-"""Stage 5: the block-wise l-epsilon-join of each surviving pair, in a pandas UDF.
+"""Stage 4: the block-level filter and the block-wise l-epsilon-join of each candidate pair, in a pandas UDF.
 
-Pairs are partitioned by ``seq_a``; each task reads the features of the sequences it needs from
-the ``sequences`` Delta table once (through delta-rs, the table's current files only, see
-:func:`jobs.results.read_arrow`), checks each once and keeps it, with its block summary, for all
-of its pairs, which are joined by the unchecked engine :func:`wtsj_core.join_trusted`.
+Pairs are grouped into tiles of sequence groups (``hash(seq_a) mod g``, ``hash(seq_b) mod g``), so
+each task needs the features of two groups only; it reads them from the ``sequences`` Delta table
+once (through delta-rs, the table's current files only, see :func:`jobs.results.read_arrow`),
+checks and summarizes each once, and keeps them for all its pairs. Each pair first meets the
+compiled block-level pre-test (:func:`wtsj_core.blockwise.blocks_may_connect`, on block
+references alone); the pairs that pass are joined by the unchecked engine
+:func:`wtsj_core.join_trusted`. One result row per pair that passed says whether the frame-level
+filter left anything to refine and holds its connections.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 
 import numpy as np
@@ -14,7 +19,8 @@ import pandas as pd
 
 from wtsj_core import score_and_time_scale
 
-from .schemas import CONNECTIONS
+_CONNECTION = "struct<a_start:int,a_end:int,b_start:int,b_end:int,score:int,time_scale:double>"
+PAIR_RESULTS = f"seq_a string, ver_a int, seq_b string, ver_b int, refined boolean, found array<{_CONNECTION}>"
 
 
 def _features_of(out: str, seq_ids, versions: dict, runs) -> dict[str, np.ndarray]:
@@ -28,22 +34,25 @@ def _features_of(out: str, seq_ids, versions: dict, runs) -> dict[str, np.ndarra
     return features
 
 
-def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, method: str, run_id: str,
+def tile_groups(partitions: int) -> int:
+    """Sequence groups g per side of the tiling: about ``partitions`` tiles (g * g)."""
+    return max(1, math.isqrt(max(1, partitions)))
+
+
+def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, method: str,
                          partitions: int, versions: dict, runs):
-    """Run the block-wise join on every candidate pair and return ``connections`` rows.
+    """Pre-test and join every candidate pair; one result row per pair that passed the pre-test.
 
     Parameters
     ----------
     pairs_df : pyspark.sql.DataFrame
-        ``(seq_a, seq_b, ...)`` pairs to join.
+        ``(seq_a, seq_b, ...)`` candidate pairs.
     out : str
         Results folder holding the ``sequences`` Delta table.
     eps, l, delta, method
         Join parameters.
-    run_id : str
-        Recorded on every row.
     partitions : int
-        Number of tasks (pairs are hash-partitioned by ``seq_a``).
+        About this many tasks (tiles of sequence groups).
     versions : dict
         ``seq_id -> version`` of every sequence a pair may name (recorded as ``ver_a``/``ver_b``).
     runs : collection of str
@@ -52,21 +61,24 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
     Returns
     -------
     pyspark.sql.DataFrame
-        Rows of the ``connections`` schema.
+        :data:`PAIR_RESULTS` rows: ``refined`` is True when the frame-level filter kept a region
+        (the pair was refined), ``found`` holds its maximal l-connections (possibly none).
     """
+    from pyspark.sql import functions as F
+
     from wtsj_core import join_trusted, summarize
+    from wtsj_core.blockwise import blocks_may_connect
     from wtsj_core.validation import check_sequence
 
     versions = {str(k): int(v) for k, v in versions.items()}
     runs = sorted(runs)
+    groups = tile_groups(partitions)
 
     def join_batches(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
-        batches = list(batches)
-        if not batches:
+        pairs = [b for b in batches if len(b)]
+        if not pairs:
             return
-        pairs = pd.concat(batches, ignore_index=True)
-        if pairs.empty:
-            return
+        pairs = pd.concat(pairs, ignore_index=True)
         features = _features_of(out, set(pairs.seq_a) | set(pairs.seq_b), versions, runs)
         prepared = {}
 
@@ -77,24 +89,48 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
                 prepared[seq_id] = (checked, summarize(checked, delta))
             return prepared[seq_id]
 
-        found = []
+        rows = []
         for a, b in zip(pairs.seq_a, pairs.seq_b):
             (P, sP), (Q, sQ) = prepare(a), prepare(b)
-            rows, _ = join_trusted(P, Q, sP, sQ, eps, l, method=method)
-            if len(rows):
-                found.append(_rows_frame(a, versions[a], b, versions[b], rows, eps, l, delta, run_id))
-        if found:
-            yield pd.concat(found, ignore_index=True)
+            if not blocks_may_connect(sP, sQ, eps, l):
+                continue
+            found, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method)
+            rows.append((a, versions[a], b, versions[b], stats.regions > 0, _connection_dicts(found)))
+        if rows:
+            yield pd.DataFrame(rows, columns=["seq_a", "ver_a", "seq_b", "ver_b", "refined", "found"])
 
-    return pairs_df.select("seq_a", "seq_b").repartition(partitions, "seq_a").mapInPandas(join_batches, CONNECTIONS)
+    tile = (F.pmod(F.hash("seq_a"), F.lit(groups)) * groups + F.pmod(F.hash("seq_b"), F.lit(groups)))
+    tiled = pairs_df.select("seq_a", "seq_b").repartition(groups * groups, tile)
+    return tiled.mapInPandas(join_batches, PAIR_RESULTS)
 
 
-def _rows_frame(a, ver_a, b, ver_b, rows: np.ndarray, eps, l, delta, run_id) -> pd.DataFrame:
+def _connection_dicts(rows: np.ndarray) -> list[dict]:
     score, time_scale = score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
-    return pd.DataFrame({
-        "seq_a": a, "ver_a": np.int32(ver_a), "seq_b": b, "ver_b": np.int32(ver_b),
-        "a_start": rows[:, 0].astype(np.int32), "a_end": rows[:, 1].astype(np.int32),
-        "b_start": rows[:, 2].astype(np.int32), "b_end": rows[:, 3].astype(np.int32),
-        "score": score.astype(np.int32), "time_scale": time_scale,
-        "eps": eps, "l": np.int32(l), "delta": delta, "run_id": run_id,
-    })
+    return [{"a_start": int(r[0]), "a_end": int(r[1]), "b_start": int(r[2]), "b_end": int(r[3]),
+             "score": int(s), "time_scale": float(t)} for r, s, t in zip(rows, score, time_scale)]
+
+
+def connection_rows(pair_results_df, eps: float, l: int, delta: float, run_id: str):
+    """The ``connections`` rows of the pair results: one per maximal l-connection found.
+
+    Parameters
+    ----------
+    pair_results_df : pyspark.sql.DataFrame
+        :data:`PAIR_RESULTS` rows from :func:`join_candidate_pairs`.
+    eps, l, delta : float, int, float
+        The parameter set, recorded on every row.
+    run_id : str
+        Recorded on every row.
+
+    Returns
+    -------
+    pyspark.sql.DataFrame
+        Rows of the ``connections`` schema.
+    """
+    from pyspark.sql import functions as F
+
+    found = pair_results_df.select("seq_a", "ver_a", "seq_b", "ver_b", F.explode("found").alias("c"))
+    return found.select(
+        "seq_a", "ver_a", "seq_b", "ver_b", "c.a_start", "c.a_end", "c.b_start", "c.b_end", "c.score",
+        "c.time_scale", F.lit(float(eps)).alias("eps"), F.lit(int(l)).alias("l"),
+        F.lit(float(delta)).alias("delta"), F.lit(run_id).alias("run_id"))

@@ -34,6 +34,7 @@ from jobs.results import current_versions, done_run_ids
 from . import tables
 from .caching import CacheScope
 from .lease import Lease, LeaseBusy, acquire
+from .metrics import measured
 from .runs import RunSummary, dead_runs, mark_aborted, purge_aborted_rows, read_run_log, run_row
 from .schemas import BLOCKS, JOINED, SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED
 
@@ -84,10 +85,14 @@ class _Run:
         if self._checkpoint is not None:
             self._checkpoint(point)
 
-    def append(self, df, table: str) -> None:
+    def append(self, df, table: str) -> int:
         self.passed(f"before-append:{table}")
-        tables.append(df, self.out, table)
+        written = tables.append(df, self.out, table)
         self.passed(f"after-append:{table}")
+        return written
+
+    def stage(self, name: str):
+        return measured(self.spark, self.summary.stages, name)
 
 
 def run_all_pairs(spark, config, *, partitions: int | None = None, log=print,
@@ -162,11 +167,11 @@ def _run_steps(run: _Run, partitions: int) -> None:
     if library.new_ids:
         blocks = _summarize_step(run, library)
         run.passed("after-summarize")
-        projection, pairs = _grid_step(run, library, blocks)
+        projection, candidates = _grid_step(run, library, blocks)
         run.passed("after-grid")
-        survivors = _filter_step(run, pairs)
+        results = _filter_and_join_step(run, library, candidates, partitions)
         run.passed("after-filter")
-        _join_step(run, library, survivors, partitions)
+        _write_connections_step(run, results)
         run.passed("after-join")
         _mark_joined_step(run, library)
     run.summary.status = "done"
@@ -303,8 +308,11 @@ def _ingest_step(run: _Run, done, current, marks, to_ingest, removed) -> _Librar
     if removed:
         gone = [removed_row(s, v, src, run.run_id) for s, v, src in removed]
         frames.append(run.spark.createDataFrame(gone, SEQUENCES))
-    if frames:
-        run.append(frames[0] if len(frames) == 1 else frames[0].unionByName(frames[1]), "sequences")
+    with run.stage("ingest") as stage:
+        stage.rows_in = len(to_ingest) + len(removed)
+        if frames:
+            stage.rows_out = run.append(frames[0] if len(frames) == 1 else frames[0].unionByName(frames[1]),
+                                        "sequences")
     valid = set(done) | {run.run_id}
     columns = ["seq_id", "version", "status", "error", "n_frames", "run_id"]
     own = tables.read_metadata(run.out, "sequences", columns, filters=[("run_id", "=", run.run_id)])
@@ -349,51 +357,63 @@ def _summarize_step(run: _Run, library: _Library):
     have = {s for s, v, r in zip(stored.seq_id, stored.version, stored.run_id)
             if library.versions.get(s) == v and r in library.valid_runs}
     missing = sorted(set(library.versions) - have)
-    if missing:
-        seqs = tables.read_table(run.spark, run.out, "sequences", SEQUENCES).where(F.col("status") == STATUS_OK)
-        seqs = _current_rows(run, seqs.where(F.col("seq_id").isin(missing)), library)
-        run.append(summarize_sequences(seqs, delta, run.run_id), "blocks")
+    with run.stage("summarize") as stage:
+        stage.rows_in = len(missing)
+        if missing:
+            seqs = tables.read_table(run.spark, run.out, "sequences", SEQUENCES).where(F.col("status") == STATUS_OK)
+            seqs = _current_rows(run, seqs.where(F.col("seq_id").isin(missing)), library)
+            stage.rows_out = run.append(summarize_sequences(seqs, delta, run.run_id), "blocks")
     return current_blocks()
 
 
 def _grid_step(run: _Run, library: _Library, blocks):
-    # Grid-bucketed spatial self-join of block references.
-    from .grid_join import fit_block_projection, grid_block_pairs
+    # Grid-bucketed spatial self-join of block references: candidate sequence pairs.
+    from .grid_join import fit_block_projection, grid_candidate_pairs
 
     j = run.config.join
-    total_frames = sum(library.frames.values())
-    projection = fit_block_projection(blocks, run.config.grid.dims, run.config.grid.seed,
-                                      expected_rows=total_frames // 8)
-    incremental = len(library.new_ids) < len(library.versions)
-    pairs = grid_block_pairs(run.spark, blocks, j.eps, j.delta, projection,
-                             library.new_ids if incremental else None, cache=run.cache)
-    pairs = run.cache.persist(pairs)
-    run.summary.pairs_after_grid = pairs.select("seq_a", "seq_b").distinct().count()
-    return projection, pairs
+    with run.stage("grid") as stage:
+        total_frames = sum(library.frames.values())
+        projection = fit_block_projection(blocks, run.config.grid.dims, run.config.grid.seed,
+                                          expected_rows=total_frames // 8)
+        incremental = len(library.new_ids) < len(library.versions)
+        candidates = run.cache.persist(grid_candidate_pairs(
+            run.spark, blocks, j.eps, j.delta, projection, library.new_ids if incremental else None,
+            partitions=run.spark.sparkContext.defaultParallelism * 2))
+        run.summary.pairs_after_grid = candidates.count()
+        stage.rows_in, stage.rows_out = run.summary.pairs_considered, run.summary.pairs_after_grid
+    return projection, candidates
 
 
-def _filter_step(run: _Run, pairs):
-    # The block-level filter per sequence pair.
-    from .pair_filter import filter_pairs
-
-    survivors = run.cache.persist(filter_pairs(pairs, run.config.join.l))
-    run.summary.pairs_after_filter = survivors.count()
-    return survivors
-
-
-def _join_step(run: _Run, library: _Library, survivors, partitions: int) -> None:
-    # The join itself, appended in one transaction.
+def _filter_and_join_step(run: _Run, library: _Library, candidates, partitions: int):
+    # Per candidate pair: the block-level pre-test, then the block-wise join of the survivors.
     from pyspark.sql import functions as F
 
     from .join_pairs import join_candidate_pairs
 
     j = run.config.join
-    connections = run.cache.persist(join_candidate_pairs(
-        survivors, run.out, j.eps, j.l, j.delta, j.method, run.run_id, partitions, library.versions,
-        library.valid_runs))
-    counts = connections.agg(F.count("*").alias("n"), F.countDistinct("seq_a", "seq_b").alias("pairs")).first()
-    run.summary.connections, run.summary.connectable_pairs = int(counts.n), int(counts.pairs)
-    run.append(connections, "connections")
+    with run.stage("filter + join") as stage:
+        results = run.cache.persist(join_candidate_pairs(
+            candidates, run.out, j.eps, j.l, j.delta, j.method, partitions, library.versions, library.valid_runs))
+        counts = results.agg(
+            F.count("*").alias("passed"), F.sum(F.col("refined").cast("long")).alias("refined"),
+            F.sum((F.size("found") > 0).cast("long")).alias("connectable"),
+            F.sum(F.size("found").cast("long")).alias("connections")).first()
+        s = run.summary
+        s.pairs_after_filter = int(counts.passed)
+        s.pairs_refined, s.connectable_pairs, s.connections = (int(counts.refined or 0), int(counts.connectable or 0),
+                                                               int(counts.connections or 0))
+        stage.rows_in, stage.rows_out = s.pairs_after_grid, s.connections
+    return results
+
+
+def _write_connections_step(run: _Run, results) -> None:
+    # The connections, appended in one transaction.
+    from .join_pairs import connection_rows
+
+    j = run.config.join
+    with run.stage("write") as stage:
+        stage.rows_in = run.summary.connections
+        stage.rows_out = run.append(connection_rows(results, j.eps, j.l, j.delta, run.run_id), "connections")
 
 
 def _mark_joined_step(run: _Run, library: _Library) -> None:

@@ -21,10 +21,12 @@ class RunSummary:
     errors: list = field(default_factory=list)
     pairs_considered: int = 0
     pairs_after_grid: int = 0
-    pairs_after_filter: int = 0
+    pairs_after_filter: int = 0  # passed the block-level filter
+    pairs_refined: int = 0  # the frame-level filter left a region to refine
     connectable_pairs: int = 0
     connections: int = 0
     seconds: float = 0.0
+    stages: list = field(default_factory=list)  # jobs.pipeline.metrics.StageMetrics, in run order
 
     def lines(self) -> list[str]:
         """Human-readable summary lines."""
@@ -34,9 +36,10 @@ class RunSummary:
             f"run {self.run_id}: {self.status}",
             f"  sequences: {self.sequences_total} ok, {self.sequences_new} new, {self.sequences_error} with errors",
             f"  pairs considered: {self.pairs_considered}",
-            f"  pruned by the grid join: {pruned_grid}; by the block filter: {pruned_filter}; joined: {self.pairs_after_filter}",
+            f"  pruned by the grid join: {pruned_grid}; by the block filter: {pruned_filter}; "
+            f"refined: {self.pairs_refined}",
             f"  connectable pairs: {self.connectable_pairs}; connections: {self.connections}",
-            f"  time: {self.seconds:.1f} s",
+            f"  time: {self.seconds:.1f} s" + (f" ({', '.join(s.brief() for s in self.stages)})" if self.stages else ""),
         ]
         out += [f"  error: {e}" for e in self.errors]
         return out
@@ -78,8 +81,10 @@ def run_row(spark, config, summary: RunSummary, projection=None):
         summary.seconds,
     )
     proj = None if projection is None else [float(v) for v in projection.ravel()]
+    stages = [stage.row() for stage in summary.stages] if summary.status != "started" else None
     row = (summary.run_id, summary.status, summary.started_at, finished, str(config.library), j.eps, j.l,
-           j.delta, j.method, config.grid.dims, *counts, proj, float(config.ingest.frame_rate))
+           j.delta, j.method, config.grid.dims, *counts, proj, float(config.ingest.frame_rate),
+           summary.pairs_refined, stages)
     return spark.createDataFrame([row], RUNS)
 
 

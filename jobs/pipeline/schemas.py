@@ -17,8 +17,6 @@ BLOCKS = (
     "seq_id string, version int, delta double, block_idx int, start int, end int, ref_index int, "
     "ref array<float>, run_id string"
 )
-BLOCK_PAIRS = "seq_a string, blk_a int, len_a int, seq_b string, blk_b int, len_b int"
-CANDIDATE_PAIRS = "seq_a string, seq_b string, block_pairs long"
 CONNECTIONS = (
     "seq_a string, ver_a int, seq_b string, ver_b int, a_start int, a_end int, b_start int, b_end int, "
     "score int, time_scale double, eps double, l int, delta double, run_id string"
@@ -29,7 +27,8 @@ RUNS = (
     "eps double, l int, delta double, method string, grid_dims int, sequences_total long, "
     "sequences_new long, sequences_error long, pairs_considered long, pairs_after_grid long, "
     "pairs_after_filter long, connectable_pairs long, connections long, seconds double, "
-    "projection array<double>, frame_rate double"
+    "projection array<double>, frame_rate double, pairs_refined long, "
+    "stages array<struct<stage:string,seconds:double,rows_in:long,rows_out:long,shuffle_read:long,shuffle_write:long>>"
 )
 # Sequence statuses: parsed, failed to parse (``error`` says why), file gone from the library.
 STATUS_OK, STATUS_ERROR, STATUS_REMOVED = "ok", "error", "removed"

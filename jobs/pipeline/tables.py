@@ -60,9 +60,24 @@ def read_metadata(out, name: str, columns: list[str], filters=None):
     return read_delta(out, name, columns=columns, filters=filters)
 
 
-def append(df, out, name: str) -> None:
-    """Append ``df`` to the Delta table ``out/name`` in one transaction (created if missing)."""
-    df.write.format("delta").mode("append").save(table_path(out, name))
+def append(df, out, name: str) -> int:
+    """Append ``df`` to the Delta table ``out/name`` in one transaction (created if missing).
+
+    Returns
+    -------
+    int
+        Rows written, from the commit's ``numOutputRows`` (-1 if the commit does not say). The
+        run holds the folder's lease, so the latest commit is its own.
+    """
+    from deltalake import DeltaTable
+
+    path = table_path(out, name)
+    df.write.format("delta").mode("append").save(path)
+    try:
+        metrics = next(iter(DeltaTable(path).history(1))).get("operationMetrics") or {}
+        return int(metrics.get("numOutputRows", -1))
+    except Exception:  # noqa: BLE001  (a report only)
+        return -1
 
 
 def delete_where(spark, out, name: str, condition: str) -> None:
