@@ -54,12 +54,20 @@ So sequences come in **families** of 2-4 (``family_size``), and relatedness is m
   inclusive) where the common source frames sit in each. Cross-family reuse of source frames is
   not a connection: the transforms differ. "Unrelated" = not a pair of ``planted.csv`` = members
   of different families.
-* ``isolate=False`` drops the transforms (one identity transform for all): then every pair with
-  overlapping source frames is planted, across families too; useful to reproduce the problem.
+Two modes, and what each models:
+
+* **natural** (``isolate=False``, the default): no transforms. A library of real motion as a
+  large capture library is: the same kinds of movement recur across unrelated takes (walk
+  cycles, standing), so many pairs outside the planted families connect, and every pair with
+  overlapping source frames is planted, across families too. This is the case the job must be
+  fast on.
+* **isolated** (``isolate=True``, ``--isolate``): the per-family transforms above. Unrelated
+  families are about 1.0 apart, so pruning removes nearly every unrelated pair. It measures
+  recall of planted connections cleanly, but it is a best case for pruning, not a real library.
 
 The figures above come from :func:`measure_library`, which the CLI prints::
 
-    python -m benchmarks.synthetic --source ../shared/data/cmu --n 100 --out DIR [--seed S]
+    python -m benchmarks.synthetic --source ../shared/data/cmu --n 100 --out DIR [--seed S] [--isolate]
 
 Everything is deterministic for a seed (the sources are taken in sorted name order).
 """
@@ -306,7 +314,7 @@ def _name(i: int) -> str:
 
 
 def make_library(sources: dict[str, np.ndarray], n: int, out_dir, *, min_len: int = 500,
-                 max_len: int = 3000, seed: int = 0, noise: float = 0.01, isolate: bool = True,
+                 max_len: int = 3000, seed: int = 0, noise: float = 0.01, isolate: bool = False,
                  warp=(0.7, 1.3), shared_len=(120, 400), filler_len=(100, 500),
                  family_size=(2, 4), min_overlap: int = 60, separation: float = 0.5) -> pd.DataFrame:
     """Write a synthetic library of ``n`` sequences to ``out_dir``; return its planted connections.
@@ -327,7 +335,8 @@ def make_library(sources: dict[str, np.ndarray], n: int, out_dir, *, min_len: in
     noise : float
         Standard deviation of the per-frame Gaussian jitter (then clipped into [0, 1]).
     isolate : bool
-        Give each family its own cube-symmetry transform (see the module docstring).
+        Give each family its own cube-symmetry transform (see the module docstring). Off by
+        default: the natural library, where unrelated sequences meet as real motion does.
     warp, shared_len, filler_len, family_size : (lo, hi)
         Time-warp factors; source frames of shared and filler segments; family sizes.
     min_overlap : int
@@ -471,7 +480,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--min-len", type=int, default=500)
     parser.add_argument("--max-len", type=int, default=3000)
     parser.add_argument("--noise", type=float, default=0.01)
-    parser.add_argument("--no-isolate", action="store_true", help="no per-family transforms (shows the problem)")
+    parser.add_argument("--isolate", action="store_true",
+                        help="per-family cube symmetries: unrelated families about 1.0 apart (a best case)")
     parser.add_argument("--sample", type=int, default=300, help="unrelated pairs to join for the check (0: skip)")
     parser.add_argument("--eps", type=float, default=0.25)
     parser.add_argument("-l", type=int, default=60)
@@ -482,7 +492,7 @@ def main(argv: list[str] | None = None) -> int:
         sources = load_sources(args.source)
         t1 = time.perf_counter()
         planted = make_library(sources, args.n, args.out, min_len=args.min_len, max_len=args.max_len,
-                               seed=args.seed, noise=args.noise, isolate=not args.no_isolate)
+                               seed=args.seed, noise=args.noise, isolate=args.isolate)
         t2 = time.perf_counter()
     except (ValueError, OSError) as exc:
         print(f"synthetic: {exc}", file=sys.stderr)

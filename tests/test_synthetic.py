@@ -27,7 +27,7 @@ def sources(subject02):
 @pytest.fixture(scope="module")
 def library(sources, tmp_path_factory):
     out = tmp_path_factory.mktemp("syn")
-    planted = make_library(sources, N, out, min_len=MIN_LEN, max_len=MAX_LEN, seed=7)
+    planted = make_library(sources, N, out, min_len=MIN_LEN, max_len=MAX_LEN, seed=7, isolate=True)
     features, planted_csv = read_library(out)
     return out, planted, features, planted_csv
 
@@ -76,12 +76,12 @@ def test_segments_tile_each_sequence_with_warps_in_range(library):
 
 def test_deterministic_for_a_seed(sources, library, tmp_path):
     out, planted, features, _ = library
-    again = make_library(sources, N, tmp_path / "again", min_len=MIN_LEN, max_len=MAX_LEN, seed=7)
+    again = make_library(sources, N, tmp_path / "again", min_len=MIN_LEN, max_len=MAX_LEN, seed=7, isolate=True)
     pd.testing.assert_frame_equal(again, planted)
     for seq_id, x in features.items():
         assert (tmp_path / "again" / f"{seq_id}.npy").read_bytes() == (out / f"{seq_id}.npy").read_bytes()
     assert (tmp_path / "again" / "segments.csv").read_text() == (out / "segments.csv").read_text()
-    other = make_library(sources, N, tmp_path / "other", min_len=MIN_LEN, max_len=MAX_LEN, seed=8)
+    other = make_library(sources, N, tmp_path / "other", min_len=MIN_LEN, max_len=MAX_LEN, seed=8, isolate=True)
     assert not other.equals(planted)
     assert not np.array_equal(np.load(tmp_path / "other" / "syn_0000.npy"), features["syn_0000"])
 
@@ -171,7 +171,7 @@ def test_bad_arguments(sources, tmp_path):
 
 def test_cli(tmp_path, capsys, subject02):
     status = main(["--source", str(subject02), "--n", "4", "--out", str(tmp_path),
-                   "--min-len", "450", "--max-len", "600", "--sample", "3", "--seed", "3"])
+                   "--min-len", "450", "--max-len", "600", "--sample", "3", "--seed", "3", "--isolate"])
     printed = capsys.readouterr().out
     assert status == 0
     assert len(list(tmp_path.glob("syn_*.npy"))) == 4 and (tmp_path / "planted.csv").is_file()

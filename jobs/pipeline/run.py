@@ -7,8 +7,9 @@ before it, and then:
    fixed, each under the sequence's next version, and records files gone from the library as
    ``removed`` versions;
 2. summarizes the current versions that have no blocks yet;
-3. to 5. joins every sequence not yet joined at its current version under (eps, l, delta)
-   against all others (grid join, block filter, block-wise join);
+3. and 4. joins every sequence not yet joined at its current version under (eps, l, delta)
+   against all others (grid join to candidate pairs; per pair the block-level pre-test, then
+   the block-wise join), and appends the connections;
 6. marks those sequences joined and appends its ``done`` row.
 
 Nothing a run writes counts until its ``done`` row is committed (see :mod:`jobs.results`), so a
