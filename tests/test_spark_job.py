@@ -6,6 +6,7 @@ import shutil
 import numpy as np
 
 from jobs.pipeline.run import run_all_pairs
+from jobs.results import read_table
 
 from .mocap_helpers import SAMPLE
 from .spark_helpers import (
@@ -22,8 +23,19 @@ def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_dir, tmp_path):
     assert len(got) == len(set(got)), "duplicate connection rows"
     assert set(got) == expected and len(expected) > 0
     assert summary.status == "done" and summary.sequences_total == 24 and summary.pairs_considered == 276
+    assert summary.connectable_pairs <= summary.pairs_refined <= summary.pairs_after_filter
     assert summary.pairs_after_filter <= summary.pairs_after_grid <= summary.pairs_considered
     assert summary.connectable_pairs == len({(a, b) for a, b, *_ in expected})
+    assert summary.connections == len(expected)
+    # The done row of the runs table holds the same counts and every stage's measurements.
+    runs = read_table(tmp_path / "out", "runs")
+    done = runs[runs.status == "done"].iloc[0]
+    assert (done.pairs_refined, done.connections) == (summary.pairs_refined, summary.connections)
+    stages = {s["stage"]: s for s in done.stages}
+    assert list(stages) == ["plan", "ingest", "summarize", "grid", "filter + join", "write", "mark joined"]
+    assert stages["ingest"]["rows_out"] == 24 and stages["grid"]["rows_out"] == summary.pairs_after_grid
+    assert stages["write"]["rows_out"] == summary.connections and stages["mark joined"]["rows_out"] == 24
+    assert 0 < sum(s["seconds"] for s in done.stages) <= done.seconds <= summary.seconds
 
 
 def test_synthetic_library_incremental_equals_full_recompute(spark, tmp_path):

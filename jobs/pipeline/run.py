@@ -65,11 +65,13 @@ def new_run_id() -> str:
 class _Run:
     """The state one run carries through its steps: session, config, summary, lease, checkpoints."""
 
-    def __init__(self, spark, config, summary: RunSummary, lease: Lease, checkpoint, cache: CacheScope, log):
+    def __init__(self, spark, config, summary: RunSummary, lease: Lease, checkpoint, cache: CacheScope, log,
+                 started: float):
         self.spark, self.config, self.summary, self.lease, self.cache, self.log = (
             spark, config, summary, lease, cache, log)
         self.out = str(config.out)
         self._checkpoint = checkpoint
+        self.started = started  # perf_counter() when run_all_pairs began
         self.begun = False  # its 'started' row is committed
         self.finished = False  # its 'done' row is committed
 
@@ -140,7 +142,7 @@ def run_all_pairs(spark, config, *, partitions: int | None = None, log=print,
         log(f"took over the lease of {lease.broke.describe()}: it counts as dead")
     partitions = partitions or 4 * spark.sparkContext.defaultParallelism
     with lease.start_renewing(), CacheScope() as cache:
-        run = _Run(spark, config, summary, lease, checkpoint, cache, log)
+        run = _Run(spark, config, summary, lease, checkpoint, cache, log, started)
         try:
             _run_steps(run, partitions)
         except Exception:
@@ -154,14 +156,16 @@ def run_all_pairs(spark, config, *, partitions: int | None = None, log=print,
 
 
 def _run_steps(run: _Run, partitions: int) -> None:
-    _recovery_step(run)
-    run.passed("after-recovery")
-    plan = _plan_step(run)
-    if plan is None:
-        run.summary.status = "nothing new"
-        return
-    run.begun = True  # from here on a failure rolls the run back (its rows may be committed)
-    run.append(run_row(run.spark, run.config, run.summary), "runs")
+    with run.stage("plan") as stage:
+        _recovery_step(run)
+        run.passed("after-recovery")
+        plan = _plan_step(run)
+        if plan is None:
+            run.summary.status = "nothing new"
+            return
+        stage.rows_in = len(plan[3]) + len(plan[4])  # files to ingest, sequences removed
+        run.begun = True  # from here on a failure rolls the run back (its rows may be committed)
+        run.append(run_row(run.spark, run.config, run.summary), "runs")
     library = _ingest_step(run, *plan)
     run.passed("after-ingest")
     projection = None
@@ -174,8 +178,11 @@ def _run_steps(run: _Run, partitions: int) -> None:
         run.passed("after-filter")
         _write_connections_step(run, results)
         run.passed("after-join")
-        _mark_joined_step(run, library)
+        with run.stage("mark joined") as stage:
+            stage.rows_in = len(library.new_ids)
+            stage.rows_out = _mark_joined_step(run, library)
     run.summary.status = "done"
+    run.summary.seconds = time.perf_counter() - run.started  # up to its done row, as stored there
     run.passed("before-append:runs")
     tables.append(run_row(run.spark, run.config, run.summary, projection), run.out, "runs")
     run.finished = True  # committed: the run's rows count from now on
@@ -417,8 +424,8 @@ def _write_connections_step(run: _Run, results) -> None:
         stage.rows_out = run.append(connection_rows(results, j.eps, j.l, j.delta, run.run_id), "connections")
 
 
-def _mark_joined_step(run: _Run, library: _Library) -> None:
+def _mark_joined_step(run: _Run, library: _Library) -> int:
     # The new sequences are joined at their current versions under these parameters.
     j = run.config.join
     marks = [(s, library.versions[s], j.eps, j.l, j.delta, run.run_id) for s in library.new_ids]
-    run.append(run.spark.createDataFrame(marks, JOINED), "joined")
+    return run.append(run.spark.createDataFrame(marks, JOINED), "joined")
