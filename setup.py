@@ -2,8 +2,9 @@
 from pathlib import Path
 
 from setuptools import find_packages, setup
+from setuptools.command.build_py import build_py
 
-HERE = Path(__file__).parent
+HERE = Path(__file__).resolve().parent
 
 # Runtime dependencies, pinned; tasks.py installs requirements.txt (the same pins plus test tools).
 INSTALL_REQUIRES = [
@@ -21,6 +22,18 @@ INSTALL_REQUIRES = [
 EXTRAS_REQUIRE = {"test": ["pytest==9.2.0", "hypothesis==6.173.2", "duckdb==2.0.1", "nbclient==0.11.0",
                            "ipykernel==7.4.0", "bvhio==1.5.4"]}
 
+
+
+class BuildWithDefaultConfig(build_py):
+    """Ship ``conf/default.toml`` inside the package as ``jobs/default.toml`` (read when not in a checkout)."""
+
+    def run(self):
+        super().run()
+        target = Path(self.build_lib) / "jobs" / "default.toml"
+        target.parent.mkdir(parents=True, exist_ok=True)
+        self.copy_file(str(HERE / "conf" / "default.toml"), str(target))
+
+
 setup(
     name="wtsj-on-spark",
     version="0.1.0",
@@ -32,4 +45,5 @@ setup(
     install_requires=INSTALL_REQUIRES,
     extras_require=EXTRAS_REQUIRE,
     entry_points={"console_scripts": ["wtsj=jobs.cli:main"]},
+    cmdclass={"build_py": BuildWithDefaultConfig},
 )

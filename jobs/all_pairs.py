@@ -107,7 +107,10 @@ def run_from_args(args, show_connections: bool = False) -> int:
         if holder is not None and holder.age <= config.runs.lease_timeout:  # busy: no Spark start needed
             raise LeaseBusy(f"{config.out} is busy: {holder.describe()} holds its lease")
         under_submit = "PYSPARK_GATEWAY_PORT" in os.environ and not args.master
-        spark = build_session(None if under_submit else config.spark.master, conf=config.spark.conf)
+        ui = config.spark.ui == "on" or (config.spark.ui == "auto" and sys.stderr.isatty())
+        spark = build_session(None if under_submit else config.spark.master, conf=config.spark.conf, ui=ui)
+        if ui and spark.sparkContext.uiWebUrl:
+            print(f"Spark UI: {spark.sparkContext.uiWebUrl}")
     except LeaseBusy as exc:
         return _busy(exc)
     except (ConfigError, EnvironmentProblem, ValueError) as exc:

@@ -9,7 +9,17 @@ from wtsj_core.join import METHODS
 from wtsj_core.mocap import BODY_POINTS, UP_AXES, check_frame_rate
 from wtsj_core.validation import check_delta, check_eps, check_l
 
-DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "conf" / "default.toml"
+def _default_config() -> tuple[Path, Path]:
+    """The default config and the folder its relative paths mean: the checkout's, or the package's."""
+    checkout = Path(__file__).resolve().parents[1]
+    if (checkout / "conf" / "default.toml").is_file():
+        return checkout / "conf" / "default.toml", checkout
+    # Installed from a wheel: setup.py ships conf/default.toml as jobs/default.toml; relative
+    # paths then mean the working folder.
+    return Path(__file__).resolve().parent / "default.toml", Path.cwd()
+
+
+DEFAULT_CONFIG, _PATHS_ROOT = _default_config()
 
 
 class ConfigError(ValueError):
@@ -62,6 +72,7 @@ class SparkConfig:
     master: str
     partitions: int
     conf: dict
+    ui: str = "auto"  # Spark UI and progress bar: "auto" (when stderr is a terminal), "on" or "off"
 
 
 @dataclass(frozen=True)
@@ -92,11 +103,11 @@ _SCHEMA = {
     "skeleton": {"up": (str,), "joints": (dict,)},
     "grid": {"dims": (int,), "seed": (int,)},
     "paths": {"library": (str,), "out": (str,)},
-    "spark": {"master": (str,), "partitions": (int,), "conf": (dict,)},
+    "spark": {"master": (str,), "partitions": (int,), "conf": (dict,), "ui": (str,)},
     "runs": {"lease_timeout": (int, float), "wait": (int, float)},
 }
 # Keys a config file may leave out, and their values then (older files predate them).
-_OPTIONAL = {"min_seconds": None, "frame_rate": 120.0, "up": "auto", "joints": {}}
+_OPTIONAL = {"min_seconds": None, "frame_rate": 120.0, "up": "auto", "joints": {}, "ui": "auto"}
 _MAX_GRID_DIMS = 6
 
 
@@ -239,15 +250,17 @@ def _build(flat: dict, path: Path) -> Config:
         raise ConfigError(f"runs.lease_timeout must be a number of seconds >= 1, got {lease_timeout!r}")
     if not (isinstance(wait, (int, float)) and 0 <= wait < float("inf")):
         raise ConfigError(f"runs.wait must be a number of seconds >= 0, got {wait!r}")
+    if flat["ui"] not in ("auto", "on", "off"):
+        raise ConfigError(f"spark.ui must be \"auto\", \"on\" or \"off\", got {flat['ui']!r}")
     for key, value in flat["conf"].items():
         if isinstance(value, dict) or isinstance(value, list):
             raise ConfigError(f"spark.conf.{key} must be a string, number or boolean")
-    root = DEFAULT_CONFIG.parents[1]
+    root = _PATHS_ROOT
     resolve = lambda p: Path(p) if Path(p).is_absolute() else root / p  # noqa: E731
     return Config(
         JoinConfig(float(eps), int(l), float(delta), method, min_seconds),
         GridConfig(int(dims), int(seed)),
-        SparkConfig(str(flat["master"]), int(partitions), dict(flat["conf"])),
+        SparkConfig(str(flat["master"]), int(partitions), dict(flat["conf"]), flat["ui"]),
         resolve(flat["library"]),
         resolve(flat["out"]),
         RunsConfig(float(lease_timeout), float(wait)),

@@ -43,7 +43,8 @@ def java_major_version() -> int:
     return int(match.group(2)) if major == 1 and match.group(2) else major
 
 
-def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf: dict | None = None):
+def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf: dict | None = None,
+                  ui: bool = False):
     """Create (or reuse) a Spark session with Delta Lake, running workers on this interpreter.
 
     Parameters
@@ -54,6 +55,8 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
         Application name.
     conf : dict, optional
         Extra Spark settings (e.g. ``spark.sql.shuffle.partitions``).
+    ui : bool, optional
+        Start the Spark UI and show the console progress bar (interactive runs); off by default.
 
     Returns
     -------
@@ -76,12 +79,12 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
         .config("spark.jars.packages", DELTA_PACKAGE)
         .config("spark.sql.extensions", "io.delta.sql.DeltaSparkSessionExtension")
         .config("spark.sql.catalog.spark_catalog", "org.apache.spark.sql.delta.catalog.DeltaCatalog")
-        .config("spark.ui.enabled", "false")
-        .config("spark.ui.showConsoleProgress", "false")
+        .config("spark.ui.enabled", str(bool(ui)).lower())
+        .config("spark.ui.showConsoleProgress", str(bool(ui)).lower())
         .config("spark.sql.execution.arrow.pyspark.enabled", "true")
     )
     for key, value in (conf or {}).items():
         builder = builder.config(key, str(value))
     spark = builder.getOrCreate()
-    spark.sparkContext.setLogLevel("ERROR")
+    spark.sparkContext.setLogLevel("ERROR" if not ui else "WARN")
     return spark

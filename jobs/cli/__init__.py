@@ -55,6 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
     from jobs.cli.plot import add_plot_arguments
 
     add_plot_arguments(commands.add_parser("plot", help="draw a pair's matching matrix or the library's connections"))
+    from jobs.cli.runs import add_runs_arguments
+
+    add_runs_arguments(commands.add_parser("runs", help="the runs of a results folder, with their stages"))
     return parser
 
 
@@ -94,7 +97,7 @@ def _run_join(args, config) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Run the ``wtsj`` command; returns the process exit status."""
     args = build_parser().parse_args(argv)
-    if args.command in ("query", "plot"):
+    if args.command in ("query", "plot", "runs"):
         return args.handler(args)
     if args.command in ("all-pairs", "demo"):
         from jobs.all_pairs import run_from_args

@@ -26,6 +26,7 @@ from __future__ import annotations
 import time
 import uuid
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
@@ -94,8 +95,12 @@ class _Run:
         self.passed(f"after-append:{table}")
         return written
 
+    @contextmanager
     def stage(self, name: str):
-        return measured(self.spark, self.summary.stages, name)
+        # Measured, then one progress line, so a long run shows where it is.
+        with measured(self.spark, self.summary.stages, name) as metrics:
+            yield metrics
+        self.log(f"  {name}: {metrics.seconds:.1f} s, {metrics.rows_in:,} in, {metrics.rows_out:,} out")
 
 
 def run_all_pairs(spark, config, *, partitions: int | None = None, log=print,
