@@ -111,6 +111,11 @@ def run_from_args(args, show_connections: bool = False) -> int:
         spark = build_session(None if under_submit else config.spark.master, conf=config.spark.conf, ui=ui)
         if ui and spark.sparkContext.uiWebUrl:
             print(f"Spark UI: {spark.sparkContext.uiWebUrl}")
+        from jobs.shipping import ship_project
+
+        shipped = ship_project(spark)
+        if shipped is not None:
+            print(f"shipped {shipped.name} to the executors of {spark.sparkContext.master}")
     except LeaseBusy as exc:
         return _busy(exc)
     except (ConfigError, EnvironmentProblem, ValueError) as exc:

@@ -1,0 +1,142 @@
+"""A real Spark standalone cluster on 127.0.0.1: a master and two one-core workers.
+
+The job runs on it through ``wtsj all-pairs --master spark://...`` and through ``spark-submit``
+with the project shipped as a zip (``--py-files``); both equal the local-mode answer on the
+bundled sample. The executors are checked to import the project from the shipped zip.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+import pyspark
+from jobs.session import DELTA_PACKAGE
+
+from .conftest import REPO
+from .mocap_helpers import SAMPLE
+from .spark_helpers import job_connections
+
+SPARK_HOME = Path(pyspark.__file__).resolve().parent
+VENV_BIN = Path(sys.executable).parent
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _cluster_env() -> dict:
+    env = dict(os.environ, SPARK_HOME=str(SPARK_HOME), SPARK_LOCAL_IP="127.0.0.1",
+               PYSPARK_PYTHON=sys.executable, PYSPARK_DRIVER_PYTHON=sys.executable)
+    env.pop("PYSPARK_GATEWAY_PORT", None)
+    return env
+
+
+def _workers_alive(ui_port: int) -> int:
+    try:
+        with urllib.request.urlopen(f"http://127.0.0.1:{ui_port}/json/", timeout=2) as reply:
+            state = json.load(reply)
+    except OSError:
+        return 0
+    return sum(1 for w in state.get("workers", []) if w.get("state") == "ALIVE")
+
+
+@pytest.fixture(scope="module")
+def standalone(tmp_path_factory):
+    """Start a master and two one-core workers (own work folders); always stop them."""
+    root = tmp_path_factory.mktemp("cluster")
+    spark_class = str(SPARK_HOME / "bin" / "spark-class")
+    port, ui = _free_port(), _free_port()
+    env = _cluster_env()
+    procs = []
+
+    def start(args, log):
+        procs.append(subprocess.Popen([spark_class, *args], env=env, stdout=open(root / log, "wb"),
+                                      stderr=subprocess.STDOUT, start_new_session=True))
+
+    try:
+        start(["org.apache.spark.deploy.master.Master", "--host", "127.0.0.1", "--port", str(port),
+               "--webui-port", str(ui)], "master.log")
+        url = f"spark://127.0.0.1:{port}"
+        for k in range(2):
+            work = root / f"worker{k}"
+            work.mkdir()
+            start(["org.apache.spark.deploy.worker.Worker", url, "--host", "127.0.0.1", "--cores", "1",
+                   "--memory", "2g", "--work-dir", str(work), "--webui-port", str(_free_port())], f"worker{k}.log")
+        deadline = time.monotonic() + 120
+        while _workers_alive(ui) < 2:
+            if time.monotonic() > deadline or any(p.poll() is not None for p in procs):
+                logs = "\n".join((root / f).read_text(errors="replace")[-2000:] for f in
+                                 ("master.log", "worker0.log", "worker1.log") if (root / f).exists())
+                pytest.fail(f"standalone cluster did not come up:\n{logs}")
+            time.sleep(1)
+        yield url
+    finally:
+        for p in procs:
+            try:
+                os.killpg(p.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+        for p in procs:
+            try:
+                p.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+
+
+def _run(argv, tmp_path, timeout=600):
+    done = subprocess.run(argv, cwd=tmp_path, env=_cluster_env(), capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return done
+
+
+def test_wtsj_all_pairs_on_the_cluster_equals_local_mode(standalone, sample_results, spark, tmp_path):
+    out = tmp_path / "out"
+    done = _run([str(VENV_BIN / "wtsj"), "all-pairs", "--master", standalone, "--library", str(SAMPLE),
+                 "--out", str(out)], tmp_path)
+    assert f"shipped wtsj-project.zip to the executors of {standalone}" in done.stdout
+    assert sorted(job_connections(spark, out)) == sorted(job_connections(spark, sample_results))
+
+
+def test_spark_submit_with_the_shipped_zip_equals_local_mode(standalone, sample_results, spark, tmp_path):
+    from jobs.shipping import project_zip
+
+    bundle = project_zip(tmp_path)
+    out = tmp_path / "out"
+    _run([str(VENV_BIN / "spark-submit"), "--master", standalone, "--py-files", str(bundle),
+          "--packages", DELTA_PACKAGE,
+          "--conf", "spark.sql.extensions=io.delta.sql.DeltaSparkSessionExtension",
+          "--conf", "spark.sql.catalog.spark_catalog=org.apache.spark.sql.delta.catalog.DeltaCatalog",
+          "--conf", f"spark.pyspark.python={sys.executable}",
+          str(REPO / "jobs" / "all_pairs.py"), "--library", str(SAMPLE), "--out", str(out)], tmp_path)
+    assert sorted(job_connections(spark, out)) == sorted(job_connections(spark, sample_results))
+
+
+def test_executors_import_the_project_from_the_shipped_zip(standalone, tmp_path):
+    from jobs.shipping import project_zip
+
+    bundle = project_zip(tmp_path)
+    probe = tmp_path / "probe.py"
+    probe.write_text(
+        "from pyspark.sql import SparkSession\n"
+        "spark = SparkSession.builder.getOrCreate()\n"
+        "def where(_):\n"
+        "    import jobs, wtsj_core\n"
+        "    yield (jobs.__file__, wtsj_core.__file__)\n"
+        "print(sorted(set(spark.sparkContext.parallelize(range(4), 4).mapPartitions(where).collect())))\n")
+    done = _run([str(VENV_BIN / "spark-submit"), "--master", standalone, "--py-files", str(bundle),
+                 "--conf", f"spark.pyspark.python={sys.executable}", str(probe)], tmp_path)
+    line = done.stdout.strip().splitlines()[-1]
+    assert "wtsj-project.zip/jobs/__init__.py" in line and "wtsj-project.zip/wtsj_core/__init__.py" in line
+    assert str(REPO / "jobs") not in line
