@@ -18,6 +18,7 @@ if __package__ in (None, ""):  # launched as a file by spark-submit
 
 from jobs.cli.errors import EXIT_BUSY, EXIT_FAILED, EXIT_OK, one_line  # noqa: E402
 from jobs.config import Config, ConfigError, load_config  # noqa: E402
+from jobs.storage import folder_argument  # noqa: E402
 from jobs.pipeline.run import run_all_pairs  # noqa: E402
 from wtsj_core.join import METHODS  # noqa: E402
 
@@ -37,8 +38,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the all-pairs options to ``parser``."""
     parser.epilog = (f"exit status: {EXIT_OK} done (or nothing new), {EXIT_FAILED} failed (one line on stderr "
                      f"says why), 2 wrong options, {EXIT_BUSY} another run holds the results folder (try later)")
-    parser.add_argument("--library", type=Path, help="mocap library folder (config paths.library)")
-    parser.add_argument("--out", type=Path, help="results folder (config paths.out)")
+    parser.add_argument("--library", type=folder_argument,
+                        help="mocap library folder, a path or file:// URI (config paths.library)")
+    parser.add_argument("--out", type=folder_argument,
+                        help="results folder, a path or file:// URI (config paths.out)")
     parser.add_argument("--config", type=Path, help="TOML config (default: conf/default.toml)")
     parser.add_argument("--master", help="Spark master URL (config spark.master; ignored under spark-submit)")
     parser.add_argument("--eps", type=float, help="matching threshold (config join.eps)")

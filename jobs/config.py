@@ -5,6 +5,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from jobs.storage import local_folder
 from wtsj_core.join import METHODS
 from wtsj_core.mocap import BODY_POINTS, UP_AXES, check_frame_rate
 from wtsj_core.validation import check_delta, check_eps, check_l
@@ -256,13 +257,19 @@ def _build(flat: dict, path: Path) -> Config:
         if isinstance(value, dict) or isinstance(value, list):
             raise ConfigError(f"spark.conf.{key} must be a string, number or boolean")
     root = _PATHS_ROOT
-    resolve = lambda p: Path(p) if Path(p).is_absolute() else root / p  # noqa: E731
+    def resolve(key: str, value: str) -> Path:
+        try:
+            folder = local_folder(value)
+        except ValueError as exc:
+            raise ConfigError(f"paths.{key}: {exc}") from None
+        return folder if folder.is_absolute() else root / folder
+
     return Config(
         JoinConfig(float(eps), int(l), float(delta), method, min_seconds),
         GridConfig(int(dims), int(seed)),
         SparkConfig(str(flat["master"]), int(partitions), dict(flat["conf"]), flat["ui"]),
-        resolve(flat["library"]),
-        resolve(flat["out"]),
+        resolve("library", flat["library"]),
+        resolve("out", flat["out"]),
         RunsConfig(float(lease_timeout), float(wait)),
         ingest,
     )

@@ -11,6 +11,8 @@ import os
 import uuid
 from pathlib import Path
 
+from jobs.storage import local_folder
+
 FORMAT_NAME = "wtsj-results"
 FORMAT_VERSION = 4
 MARKER = "_wtsj.json"
@@ -36,7 +38,7 @@ def check_folder(out) -> None:
     FolderFormatError
         No marker (another tool's folder, or a folder of an older format), or another version.
     """
-    out = Path(out)
+    out = local_folder(out)
     marker = out / MARKER
     if not marker.is_file():
         found = sorted(p.name for p in out.iterdir())[:5] if out.is_dir() else []
@@ -69,7 +71,7 @@ def claim_folder(out) -> None:
     FolderFormatError
         The folder holds another tool's files, or another format version.
     """
-    out = Path(out)
+    out = local_folder(out)
     out.mkdir(parents=True, exist_ok=True)
     if (out / MARKER).is_file():
         check_folder(out)

@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from jobs.folder_format import FolderFormatError, check_folder
+from jobs.storage import local_folder, table_location
 from jobs.pipeline.schemas import RUN_ABORTED, RUN_DONE, STATUS_OK, STATUS_REMOVED
 from wtsj_core import score_and_time_scale
 
@@ -188,7 +189,7 @@ def delta_table(out, name: str):
     """
     from deltalake import DeltaTable
 
-    path = Path(out) / name
+    path = table_location(out, name)
     if not has_table(out, name):
         raise QueryError(f"{out} has no {name} table yet: no run has written it (run `wtsj all-pairs`)")
     return DeltaTable(str(path))
@@ -200,7 +201,7 @@ def has_table(out, name: str) -> bool:
     A folder whose first append was killed holds data files, perhaps an empty ``_delta_log``, and
     no commit: no table yet.
     """
-    log = Path(out) / name / "_delta_log"
+    log = Path(table_location(out, name)) / "_delta_log"
     return log.is_dir() and any(log.glob("*.json"))
 
 
@@ -270,7 +271,7 @@ def check_results_folder(out) -> Path:
     -------
     pathlib.Path
     """
-    out = Path(out)
+    out = local_folder(out)
     if not out.is_dir():
         raise QueryError(f"results folder not found: {out} (run `wtsj all-pairs --out {out}` first)")
     try:

@@ -4,6 +4,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from jobs.storage import folder_argument
+
 
 def add_results_options(parser: argparse.ArgumentParser) -> None:
     """Add ``--out DIR`` and the parameter set options ``--eps``, ``-l``, ``--delta`` to ``parser``.
@@ -17,7 +19,8 @@ def add_results_options(parser: argparse.ArgumentParser) -> None:
     -------
     None
     """
-    parser.add_argument("--out", type=Path, metavar="DIR", help="results folder (default: config paths.out)")
+    parser.add_argument("--out", type=folder_argument, metavar="DIR",
+                        help="results folder, a path or file:// URI (default: config paths.out)")
     parser.add_argument("--eps", type=float, metavar="E", help="parameter set (default: the latest finished run's)")
     parser.add_argument("-l", "--min-length", dest="l", type=int, help="parameter set")
     parser.add_argument("--delta", type=float, metavar="D", help="parameter set")

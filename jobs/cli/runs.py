@@ -3,12 +3,12 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 import pandas as pd
 
 from jobs.cli.errors import failures, report_failure
 from jobs.cli.options import default_out
+from jobs.storage import folder_argument
 from jobs.text_table import format_table
 
 _ORDER = {"started": 0, "aborted": 1, "done": 2}
@@ -27,7 +27,7 @@ def add_runs_arguments(parser: argparse.ArgumentParser) -> None:
     None
     """
     parser.add_argument("run_id", nargs="?", metavar="RUN_ID", help="show only this run")
-    parser.add_argument("--out", type=Path, metavar="DIR",
+    parser.add_argument("--out", type=folder_argument, metavar="DIR",
                         help="results folder (default: config paths.out)")
     parser.add_argument("--last", type=int, metavar="N", help="only the N latest runs")
     parser.add_argument("--stages", action="store_true", help="list each run's stages (seconds, rows, shuffle)")

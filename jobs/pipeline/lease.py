@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
+from jobs.storage import local_folder
+
 LEASE_FILE = "_lease.json"
 
 
@@ -57,7 +59,7 @@ def read_holder(out) -> Holder | None:
     -------
     Holder or None
     """
-    path = Path(out) / LEASE_FILE
+    path = local_folder(out) / LEASE_FILE
     try:
         age = max(time.time() - path.stat().st_mtime, 0.0)
     except FileNotFoundError:
@@ -78,7 +80,7 @@ class Lease:
     """
 
     def __init__(self, out, run_id: str, timeout: float, broke: Holder | None):
-        self.path = Path(out) / LEASE_FILE
+        self.path = local_folder(out) / LEASE_FILE
         self.run_id = run_id
         self.timeout = float(timeout)
         self.broke = broke  # the dead run's lease this one replaced, if any
@@ -169,7 +171,7 @@ def acquire(out, run_id: str, timeout: float, wait: float = 0.0, poll: float = 1
     LeaseBusy
         A live run holds the lease (still, after ``wait`` seconds).
     """
-    path = Path(out) / LEASE_FILE
+    path = local_folder(out) / LEASE_FILE
     deadline = time.monotonic() + max(0.0, wait)
     broke = None
     while True:

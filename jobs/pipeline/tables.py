@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from jobs.storage import table_location
+
 TABLES = ("sequences", "blocks", "connections", "joined", "runs")
 
 
@@ -10,7 +12,7 @@ def table_path(out: str | Path, name: str) -> str:
     """Return the folder of table ``name`` under the results folder ``out``."""
     if name not in TABLES:
         raise ValueError(f"unknown table {name!r}")
-    return str(Path(out) / name)
+    return table_location(out, name)
 
 
 def is_table(spark, out, name: str) -> bool:
