@@ -141,7 +141,7 @@ def test_parameters_default_to_the_latest_done_run_and_missing_sets_are_listed(s
                                                                                sample_expected, tmp_path, cli):
     out = tmp_path / "two_runs"
     shutil.copytree(results, out)
-    assert run_all_pairs(spark, job_config(SAMPLE, out, l=40)).status == "done"
+    assert run_all_pairs(spark, job_config(SAMPLE, out, l=40), log=lambda line: None).status == "done"
 
     later = expected_rows(sample_features["02_01"], sample_features, l=40, exclude={"02_01"})
     code, text, _ = cli("query", "02_01", "--out", out, "--format", "json")
