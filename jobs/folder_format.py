@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import os
 import uuid
-from pathlib import Path
 
 from jobs.storage import local_folder
 

@@ -17,7 +17,6 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from jobs.pipeline.ingest import ingest
 from jobs.pipeline.grid_join import CANDIDATES
