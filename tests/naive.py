@@ -134,3 +134,60 @@ def naive_close_pairs(A, B, threshold):
             total += diff * diff
         found += [(i, int(j)) for j in np.flatnonzero(total <= t2)]
     return found
+
+
+def naive_families(rows):
+    """Family ids by the definition: link every two connections whose P and Q intervals both
+    overlap by at least half the shorter interval; components numbered by first member."""
+    rows = [tuple(int(v) for v in r) for r in rows]
+
+    def half_overlap(a0, a1, b0, b1):
+        common = min(a1, b1) - max(a0, b0) + 1
+        return 2 * common >= min(a1 - a0 + 1, b1 - b0 + 1)
+
+    links = {i: set() for i in range(len(rows))}
+    for i, a in enumerate(rows):
+        for j, b in enumerate(rows):
+            if i != j and half_overlap(a[0], a[1], b[0], b[1]) and half_overlap(a[2], a[3], b[2], b[3]):
+                links[i].add(j)
+    family = [-1] * len(rows)
+    next_id = 0
+    for start in range(len(rows)):
+        if family[start] >= 0:
+            continue
+        stack = [start]
+        while stack:
+            x = stack.pop()
+            if family[x] < 0:
+                family[x] = next_id
+                stack.extend(links[x])
+        next_id += 1
+    return family
+
+
+def naive_best_path_cost(P, Q, connection, eps):
+    """Smallest sum of frame distances over every monotone path of matching pairs, by enumeration."""
+    P = np.asarray(P, dtype=np.float64)
+    Q = np.asarray(Q, dtype=np.float64)
+    p0, p1, q0, q1 = connection
+    M = naive_matching_matrix(P, Q, eps)
+
+    def dist(i, j):
+        return float(np.sqrt(sum((float(a) - float(b)) ** 2 for a, b in zip(P[i], Q[j]))))
+
+    best = float("inf")
+
+    def walk(i, j, total):
+        nonlocal best
+        total += dist(i, j)
+        if (i, j) == (p1, q1):
+            best = min(best, total)
+            return
+        for di, dj in ((1, 0), (0, 1), (1, 1)):
+            a, b = i + di, j + dj
+            if a <= p1 and b <= q1 and M[a, b]:
+                walk(a, b, total)
+
+    if M[p0, q0]:
+        walk(p0, q0, 0.0)
+    return best

@@ -1,0 +1,97 @@
+"""Transition families, best paths and cut points, against brute force."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from wtsj_core import l_eps_join
+from wtsj_core.transitions import best_cut, best_path, connection_families, family_representatives
+
+from .naive import naive_best_path_cost, naive_families, naive_matching_matrix
+
+
+@st.composite
+def small_pair(draw):
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    m, n = draw(st.integers(1, 6)), draw(st.integers(1, 6))
+    P = np.cumsum(rng.normal(0, 0.2, (m, 2)), axis=0)
+    Q = np.cumsum(rng.normal(0, 0.2, (n, 2)), axis=0)
+    p0 = draw(st.integers(0, m - 1))
+    p1 = draw(st.integers(p0, m - 1))
+    q0 = draw(st.integers(0, n - 1))
+    q1 = draw(st.integers(q0, n - 1))
+    return P, Q, (p0, p1, q0, q1), draw(st.sampled_from([0.2, 0.4, 0.8, 5.0]))
+
+
+@given(small_pair())
+def test_best_path_has_the_smallest_cost_of_every_matching_monotone_path(case):
+    P, Q, conn, eps = case
+    path, cost = best_path(P, Q, conn, eps)
+    expected = naive_best_path_cost(P, Q, conn, eps)
+    if expected == float("inf"):
+        assert cost == float("inf") and len(path) == 0
+        return
+    assert cost == pytest.approx(expected, rel=1e-12, abs=1e-12)
+    M = naive_matching_matrix(P, Q, eps)
+    assert tuple(path[0]) == (conn[0], conn[2]) and tuple(path[-1]) == (conn[1], conn[3])
+    assert all(M[i, j] for i, j in path)
+    steps = {tuple(s) for s in np.diff(path, axis=0)}
+    assert steps <= {(1, 0), (0, 1), (1, 1)}
+    along = sum(float(np.linalg.norm(P[i] - Q[j])) for i, j in path)
+    assert along == pytest.approx(cost, rel=1e-12, abs=1e-12)
+    p, q = best_cut(P, Q, path)
+    assert (p, q) in {tuple(x) for x in path}
+    assert np.linalg.norm(P[p] - Q[q]) == min(np.linalg.norm(P[i] - Q[j]) for i, j in path)
+
+
+@st.composite
+def interval_sets(draw):
+    k = draw(st.integers(0, 12))
+    rows = []
+    for _ in range(k):
+        p0, q0 = draw(st.integers(0, 60)), draw(st.integers(0, 60))
+        rows.append((p0, p0 + draw(st.integers(0, 30)), q0, q0 + draw(st.integers(0, 30))))
+    return rows
+
+
+@given(interval_sets())
+def test_families_are_the_components_of_the_half_overlap_rule(rows):
+    assert connection_families(rows).tolist() == naive_families(rows)
+
+
+@given(interval_sets(), st.integers(0, 2**32 - 1))
+def test_one_representative_per_family_chosen_by_length_then_path_cost(rows, seed):
+    costs = np.random.default_rng(seed).choice([0.1, 0.2, 0.3], len(rows))
+    families = connection_families(rows)
+    chosen = family_representatives(rows, families, costs)
+    for family in set(families.tolist()):
+        members = [k for k in range(len(rows)) if families[k] == family]
+        key = lambda k: (-min(rows[k][1] - rows[k][0], rows[k][3] - rows[k][2]),  # noqa: E731
+                         -(rows[k][1] - rows[k][0] + rows[k][3] - rows[k][2]), costs[k], k)
+        assert [k for k in members if chosen[k]] == [min(members, key=key)]
+
+
+def test_real_pair_bundles_into_few_families_with_valid_paths(cmu_dir):
+    from wtsj_core.mocap import load_features
+
+    P = load_features(cmu_dir / "subjects" / "02" / "02_01.amc")
+    Q = load_features(cmu_dir / "subjects" / "02" / "02_02.amc")
+    conns = l_eps_join(P, Q, 0.25, 60)
+    rows = np.array([(c.p_start, c.p_end, c.q_start, c.q_end) for c in conns])
+    families = connection_families(rows)
+    assert len(rows) > 10 and 1 <= len(set(families.tolist())) < len(rows) / 4
+    paths = [best_path(P, Q, r, 0.25) for r in rows]
+    assert all(len(path) and np.isfinite(cost) for path, cost in paths)  # a connection is a path
+    means = [cost / len(path) for path, cost in paths]
+    chosen = family_representatives(rows, families, means)
+    assert chosen.sum() == len(set(families.tolist()))
+
+
+def test_connection_outside_the_sequences_is_refused():
+    P = np.zeros((5, 2))
+    with pytest.raises(ValueError, match="outside the sequences"):
+        best_path(P, P, (0, 5, 0, 2), 0.1)
+    with pytest.raises(ValueError, match="path is empty"):
+        best_cut(P, P, np.zeros((0, 2)))

@@ -1,0 +1,212 @@
+"""From maximal connections to transitions: families of near-duplicates, the best path, the cut.
+
+A pair of real takes has many maximal l-connections that are near-copies of each other (shifted
+by a few frames). :func:`connection_families` groups them by a fixed rule:
+
+    two connections are *linked* when their P intervals overlap by at least half of the shorter
+    of the two P intervals, and their Q intervals likewise; a *family* is a connected component
+    of the linked relation. Families are numbered 0, 1, ... in the order of their first member
+    in the input.
+
+The rule only reads the intervals, so it is deterministic and independent of the input order up
+to the numbering. :func:`family_representatives` picks one connection per family: the longest
+(the highest score, then the most frames in both), then the one whose best path has the smallest
+mean frame distance, then the first.
+
+:func:`best_path` is the transition path through a connection: the monotone path (steps
+``(1, 0)``, ``(0, 1)``, ``(1, 1)``, as connections are defined) from its first to its last frame
+pair through epsilon-matching pairs only, with the smallest sum of frame distances (dynamic time
+warping restricted to matching nodes). :func:`best_cut` is the pair of that path where the two
+poses are closest: where a splice should switch from P to Q.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from .matching import _squared_distance
+from .validation import check_eps, check_pair
+
+
+def _overlap(a0, a1, b0, b1):
+    return np.minimum(a1, b1) - np.maximum(a0, b0) + 1
+
+
+def connection_families(rows) -> np.ndarray:
+    """Family id of every connection of one pair (the rule in the module docstring).
+
+    Parameters
+    ----------
+    rows : array_like
+        ``(k, 4)`` ``(p_start, p_end, q_start, q_end)``, 0-based inclusive.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k,)`` int64 family ids, 0 for the family of ``rows[0]``, then in order of first member.
+    """
+    rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
+    k = len(rows)
+    parent = np.arange(k)
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    p_len = rows[:, 1] - rows[:, 0] + 1
+    q_len = rows[:, 3] - rows[:, 2] + 1
+    for i in range(k):
+        # Connections after i linked to it: vectorized over j, union-find over the links.
+        j = np.arange(i + 1, k)
+        if not len(j):
+            break
+        p_ok = 2 * _overlap(rows[i, 0], rows[i, 1], rows[j, 0], rows[j, 1]) >= np.minimum(p_len[i], p_len[j])
+        q_ok = 2 * _overlap(rows[i, 2], rows[i, 3], rows[j, 2], rows[j, 3]) >= np.minimum(q_len[i], q_len[j])
+        for other in j[p_ok & q_ok]:
+            a, b = find(i), find(int(other))
+            if a != b:
+                parent[max(a, b)] = min(a, b)
+    roots = np.array([find(x) for x in range(k)], dtype=np.int64)
+    _, first, inverse = np.unique(roots, return_index=True, return_inverse=True)
+    order = np.argsort(first)  # number families by their first member
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return rank[inverse].astype(np.int64)
+
+
+@numba.njit(cache=True)
+def _best_path(P, Q, p0, p1, q0, q1, eps2):
+    h, w = p1 - p0 + 1, q1 - q0 + 1
+    inf = np.inf
+    cost = np.full((h, w), inf)
+    step = np.zeros((h, w), dtype=np.int8)  # 1: from (i-1, j), 2: from (i, j-1), 3: from (i-1, j-1)
+    for i in range(h):
+        for j in range(w):
+            d2 = _squared_distance(P, p0 + i, Q, q0 + j)
+            if d2 > eps2:
+                continue
+            d = np.sqrt(d2)
+            if i == 0 and j == 0:
+                cost[i, j] = d
+                continue
+            best, how = inf, 0
+            if i > 0 and cost[i - 1, j] < best:
+                best, how = cost[i - 1, j], 1
+            if j > 0 and cost[i, j - 1] < best:
+                best, how = cost[i, j - 1], 2
+            if i > 0 and j > 0 and cost[i - 1, j - 1] < best:
+                best, how = cost[i - 1, j - 1], 3
+            if how:
+                cost[i, j] = best + d
+                step[i, j] = how
+    if cost[h - 1, w - 1] == inf:
+        return np.zeros((0, 2), dtype=np.int64), inf
+    path = np.empty((h + w, 2), dtype=np.int64)
+    n = 0
+    i, j = h - 1, w - 1
+    while True:
+        path[n, 0] = p0 + i
+        path[n, 1] = q0 + j
+        n += 1
+        if i == 0 and j == 0:
+            break
+        how = step[i, j]
+        if how == 1:
+            i -= 1
+        elif how == 2:
+            j -= 1
+        else:
+            i -= 1
+            j -= 1
+    return path[:n][::-1].copy(), cost[h - 1, w - 1]
+
+
+def best_path(P, Q, connection, eps: float) -> tuple[np.ndarray, float]:
+    """The minimum-cost monotone path through the epsilon-matching frame pairs of a connection.
+
+    Parameters
+    ----------
+    P, Q : array_like
+        ``(m, d)`` and ``(n, d)`` frames (P gives the rows).
+    connection : sequence of 4 ints
+        ``(p_start, p_end, q_start, q_end)``, 0-based inclusive, inside the sequences.
+    eps : float
+        The matching threshold the connection was found with.
+
+    Returns
+    -------
+    tuple
+        ``(path, cost)``: ``(k, 2)`` int64 frame pairs ``(p, q)`` from ``(p_start, q_start)`` to
+        ``(p_end, q_end)``, each step ``(1, 0)``, ``(0, 1)`` or ``(1, 1)``, every pair matching;
+        ``cost`` is the sum of their Euclidean frame distances. Among paths of equal cost the
+        one found first by the row-major recurrence (up, then left, then diagonal) is returned.
+        An empty path and ``inf`` if no matching path joins the two corners.
+
+    Raises
+    ------
+    ValueError
+        Bad frames, ``eps``, or a connection outside the sequences.
+    """
+    P, Q = check_pair(P, Q)
+    eps = check_eps(eps)
+    p0, p1, q0, q1 = (int(v) for v in connection)
+    if not (0 <= p0 <= p1 < len(P) and 0 <= q0 <= q1 < len(Q)):
+        raise ValueError(f"connection {tuple(connection)} is outside the sequences ({len(P)} x {len(Q)} frames)")
+    path, cost = _best_path(P, Q, p0, p1, q0, q1, eps * eps)
+    return path, float(cost)
+
+
+def best_cut(P, Q, path) -> tuple[int, int]:
+    """The frame pair of a path where the two poses are closest: where to switch from P to Q.
+
+    Parameters
+    ----------
+    P, Q : array_like
+        The two sequences.
+    path : array_like
+        ``(k, 2)`` frame pairs, e.g. from :func:`best_path` (``k >= 1``).
+
+    Returns
+    -------
+    tuple of int
+        ``(p, q)``: the first pair of smallest Euclidean distance.
+    """
+    P, Q = check_pair(P, Q)
+    path = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    if not len(path):
+        raise ValueError("the path is empty")
+    distances = np.linalg.norm(P[path[:, 0]] - Q[path[:, 1]], axis=1)
+    k = int(np.argmin(distances))
+    return int(path[k, 0]), int(path[k, 1])
+
+
+def family_representatives(rows, families, mean_costs) -> np.ndarray:
+    """One connection per family: the longest, then the smallest mean path distance, then the first.
+
+    Parameters
+    ----------
+    rows : array_like
+        ``(k, 4)`` connections.
+    families : array_like
+        ``(k,)`` ids from :func:`connection_families`.
+    mean_costs : array_like
+        ``(k,)`` mean frame distance along each connection's best path (``cost / len(path)``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k,)`` bool, True for the one representative of each family.
+    """
+    rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
+    families = np.asarray(families, dtype=np.int64)
+    mean_costs = np.asarray(mean_costs, dtype=np.float64)
+    p_len, q_len = rows[:, 1] - rows[:, 0] + 1, rows[:, 3] - rows[:, 2] + 1
+    score = np.minimum(p_len, q_len)
+    # lexsort: the last key is the primary one.
+    order = np.lexsort((np.arange(len(rows)), mean_costs, -(p_len + q_len), -score, families))
+    chosen = np.zeros(len(rows), dtype=bool)
+    first_of_family = np.r_[True, families[order][1:] != families[order][:-1]] if len(rows) else np.zeros(0, bool)
+    chosen[order[first_of_family]] = True
+    return chosen
