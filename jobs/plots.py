@@ -254,7 +254,8 @@ def _colormap(name: str, bad: str):
     return matplotlib.colormaps[name].with_extremes(bad=bad)
 
 
-def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None, *, seconds: bool = False) -> Path:
+def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None, *, seconds: bool = False,
+              distinct: bool = False) -> Path:
     """Draw :func:`pair_figure` for two library sequences of a results folder into a PNG.
 
     Parameters
@@ -269,6 +270,8 @@ def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None, *, second
         Parameter set (default: the latest finished run's).
     seconds : bool, optional
         Label the axes in seconds at the library frame rate instead of frames.
+    distinct : bool, optional
+        Draw one connection per transition family (its representative).
 
     Returns
     -------
@@ -284,7 +287,8 @@ def plot_pair(out, a: str, b: str, path, eps=None, l=None, delta=None, *, second
     for seq_id in (a, b):
         check_sequence_id(out, seq_id, params, library)
     features = load_features(out, [a, b], versions=params.library, runs=params.state.done_runs)
-    fig = pair_figure(features[a], features[b], params.eps, params.l, pair_connections(out, a, b, params), (a, b),
+    connections = pair_connections(out, a, b, params, distinct=distinct)
+    fig = pair_figure(features[a], features[b], params.eps, params.l, connections, (a, b),
                       frame_rate=params.frame_rate if seconds else None)
     return _save(fig, path)
 

@@ -32,6 +32,8 @@ from wtsj_core import score_and_time_scale
 ROW_COLUMNS = ["seq", "query_start", "query_end", "seq_start", "seq_end", "score", "time_scale"]
 # The same intervals in the source files' own frame numbers (see add_file_frames).
 FILE_COLUMNS = ["query_file_start", "query_file_end", "seq_file_start", "seq_file_end"]
+# The connection's transition family within its pair, and whether it represents the family.
+FAMILY_COLUMNS = ["family", "representative"]
 
 
 class QueryError(Exception):
@@ -492,6 +494,9 @@ def oriented_rows(conns: pd.DataFrame, query_id: str) -> pd.DataFrame:
         "query_start": pick("a_start", "b_start"), "query_end": pick("a_end", "b_end"),
         "seq_start": pick("b_start", "a_start"), "seq_end": pick("b_end", "a_end"),
     })
+    for column in FAMILY_COLUMNS:
+        if column in conns.columns:
+            rows[column] = conns[column].to_numpy()
     return finish_rows(rows)
 
 
@@ -513,7 +518,7 @@ def finish_rows(rows: pd.DataFrame) -> pd.DataFrame:
     score, time_scale = score_and_time_scale(rows.seq_start, rows.seq_end, rows.query_start, rows.query_end)
     rows = rows.assign(score=np.asarray(score, dtype=np.int64), time_scale=np.asarray(time_scale))
     rows = rows.sort_values(ROW_COLUMNS[:5], kind="stable").reset_index(drop=True)
-    return rows[ROW_COLUMNS]
+    return rows[ROW_COLUMNS + [c for c in FAMILY_COLUMNS if c in rows.columns]]
 
 
 def add_file_frames(rows: pd.DataFrame, params: RunParams, query_source=None) -> pd.DataFrame:
@@ -579,7 +584,7 @@ def source_of(current: pd.DataFrame | None, seq_id: str, frame_rate: float) -> t
     return rate, float("nan") if count is None or pd.isna(count) else float(count)
 
 
-def pair_connections(out, a: str, b: str, params: RunParams) -> np.ndarray:
+def pair_connections(out, a: str, b: str, params: RunParams, *, distinct: bool = False) -> np.ndarray:
     """The maximal connections of two library sequences, with rows = ``a``.
 
     Parameters
@@ -589,6 +594,8 @@ def pair_connections(out, a: str, b: str, params: RunParams) -> np.ndarray:
     a, b : str
         Two different sequences.
     params : RunParams
+    distinct : bool, optional
+        Only the representative of each transition family.
 
     Returns
     -------
@@ -597,6 +604,8 @@ def pair_connections(out, a: str, b: str, params: RunParams) -> np.ndarray:
     """
     rows = sequence_rows(out, a, params)
     rows = rows[rows.seq == b]
+    if distinct:
+        rows = rows[rows.representative.astype(bool)]
     return rows[["query_start", "query_end", "seq_start", "seq_end"]].to_numpy(dtype=np.int64).reshape(-1, 4)
 
 
@@ -627,7 +636,8 @@ def sequence_rows(out, seq_id: str, params: RunParams) -> pd.DataFrame:
     """
     runs = runs_filter(params)
     conns = read_table(out, "connections",
-                       columns=["seq_a", "ver_a", "seq_b", "ver_b", "a_start", "a_end", "b_start", "b_end"],
+                       columns=["seq_a", "ver_a", "seq_b", "ver_b", "a_start", "a_end", "b_start", "b_end",
+                                *FAMILY_COLUMNS],
                        filters=[runs + [("seq_a", "=", seq_id)], runs + [("seq_b", "=", seq_id)]])
     return oriented_rows(_current_connections(conns, out, params), seq_id)
 
@@ -644,9 +654,10 @@ def library_connections(out, params: RunParams) -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        ``seq_a, seq_b, a_start, a_end, b_start, b_end, score, time_scale``.
+        ``seq_a, seq_b, a_start, a_end, b_start, b_end, score, time_scale, family, representative``.
     """
     conns = read_table(out, "connections", columns=["seq_a", "ver_a", "seq_b", "ver_b", "a_start", "a_end",
-                                                    "b_start", "b_end", "score", "time_scale"],
+                                                    "b_start", "b_end", "score", "time_scale", "family",
+                                                    "representative"],
                        filters=runs_filter(params))
     return _current_connections(conns, out, params).drop(columns=["ver_a", "ver_b"])

@@ -65,7 +65,8 @@ def test_pair_figure_in_seconds_labels_the_frames_as_time(results):
 
 def test_cli_plot_pair_and_library_write_pngs(results, tmp_path, cli):
     for argv, name in ((["plot", "pair", "02_01", "02_02"], "pair.png"), (["plot", "library"], "library.png"),
-                       (["plot", "pair", "02_01", "02_02", "--seconds"], "pair-seconds.png")):
+                       (["plot", "pair", "02_01", "02_02", "--seconds"], "pair-seconds.png"),
+                       (["plot", "pair", "02_01", "02_02", "--distinct"], "pair-distinct.png")):
         target = tmp_path / name
         code, out, err = cli(*argv, "--out", results, "-o", target)
         assert code == 0 and err == "" and out.strip() == f"wrote {target}"

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from jobs.pipeline.run import run_all_pairs
-from jobs.results import FILE_COLUMNS, ROW_COLUMNS, load_features, read_table
+from jobs.results import FAMILY_COLUMNS, FILE_COLUMNS, ROW_COLUMNS, load_features, read_table
 from jobs.serving.online import BlockIndex
 from jobs.serving.query import connectable_sequences
 from wtsj_core import l_eps_join, resample_frames, summarize
@@ -82,7 +82,7 @@ def test_json_query_equals_the_core_joined_with_every_other_sequence(results, sa
     code, out, err = cli("query", seq_id, "--out", results, "--format", "json")
     assert code == 0 and err == ""
     got = json.loads(out)
-    assert all(list(r) == ROW_COLUMNS + FILE_COLUMNS for r in got)
+    assert all(list(r) == ROW_COLUMNS + FAMILY_COLUMNS + FILE_COLUMNS for r in got)
     expected = expected_rows(sample_features[seq_id], sample_features, exclude={seq_id})
     assert [tuple(r[c] for c in ROW_COLUMNS) for r in got] == expected
     # The CMU files are at the library rate (120 fps): file frames are the library frames.
@@ -110,8 +110,9 @@ def test_csv_and_table_formats_hold_the_same_rows(results, sample_expected, cli)
     code, as_csv, _ = cli("query", "02_02", "--out", results, "--format", "csv")
     assert code == 0
     records = list(csv.DictReader(io.StringIO(as_csv)))
-    assert list(records[0]) == ROW_COLUMNS + FILE_COLUMNS
-    parsed = [{k: (v if k == "seq" else float(v) if k == "time_scale" else int(v)) for k, v in r.items()} for r in records]
+    assert list(records[0]) == ROW_COLUMNS + FAMILY_COLUMNS + FILE_COLUMNS
+    parsed = [{k: (v if k == "seq" else float(v) if k == "time_scale" else v == "True" if k == "representative"
+                   else int(v)) for k, v in r.items()} for r in records]
     assert parsed == json.loads(as_json)
 
     code, text, _ = cli("query", "02_02", "--out", results)
@@ -131,7 +132,7 @@ def test_csv_and_table_formats_hold_the_same_rows(results, sample_expected, cli)
 
 def test_a_sequence_without_connections_gives_an_empty_answer(results, cli):
     code, out, _ = cli("query", "02_03", "--out", results, "--format", "csv")
-    assert code == 0 and out.strip() == ",".join(ROW_COLUMNS + FILE_COLUMNS)
+    assert code == 0 and out.strip() == ",".join(ROW_COLUMNS + FAMILY_COLUMNS + FILE_COLUMNS)
     code, out, _ = cli("query", "02_03", "--out", results)
     assert code == 0 and "0 connectable sequence(s), 0 maximal connection(s)" in out
 
@@ -314,3 +315,19 @@ def test_grid_projection_is_orthonormal_for_any_sample_size():
     assert abs(fit_projection(stretched, 1)[0, 0]) > 0.99
     with pytest.raises(ValueError, match="non-empty"):
         fit_projection(np.zeros((0, 30)), 2)
+
+
+def test_distinct_query_gives_one_row_per_transition_family(results, cli):
+    code, everything, _ = cli("query", "02_01", "--out", results, "--format", "json")
+    code_d, distinct, _ = cli("query", "02_01", "--out", results, "--format", "json", "--distinct")
+    assert code == code_d == 0
+    everything, distinct = json.loads(everything), json.loads(distinct)
+    families = {(r["seq"], r["family"]) for r in everything}
+    assert len(distinct) == len(families) < len(everything)
+    assert all(r["representative"] for r in distinct)
+    assert [r for r in everything if r["representative"]] == distinct
+    for r in distinct:  # the representative is the longest of its family
+        members = [x for x in everything if (x["seq"], x["family"]) == (r["seq"], r["family"])]
+        assert r["score"] == max(x["score"] for x in members)
+    code, _, err = cli("query", "--npy", results / "nope.npy", "--distinct", "--out", results)
+    assert code == 2 and "--distinct goes with SEQ_ID" in err

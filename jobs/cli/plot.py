@@ -26,6 +26,7 @@ def add_plot_arguments(parser: argparse.ArgumentParser) -> None:
     pair.add_argument("a", metavar="A", help="sequence of the rows")
     pair.add_argument("b", metavar="B", help="sequence of the columns")
     pair.add_argument("--seconds", action="store_true", help="label the axes in seconds at the library frame rate")
+    pair.add_argument("--distinct", action="store_true", help="one connection per transition family")
     library = kinds.add_parser("library", help="connections per pair (heat map) and time scales")
     for sub, default in ((pair, "pair.png"), (library, "library.png")):
         add_results_options(sub)
@@ -50,7 +51,8 @@ def run_plot(args) -> int:
     try:
         out = default_out(args)
         if args.kind == "pair":
-            written = plot_pair(out, args.a, args.b, args.output, args.eps, args.l, args.delta, seconds=args.seconds)
+            written = plot_pair(out, args.a, args.b, args.output, args.eps, args.l, args.delta, seconds=args.seconds,
+                                distinct=args.distinct)
         else:
             written = plot_library(out, args.output, args.eps, args.l, args.delta)
     except failures() as exc:

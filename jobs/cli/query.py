@@ -29,6 +29,8 @@ def add_query_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--npy", type=Path, metavar="FILE.npy", help="query with an (n_frames, 30) feature matrix instead")
     parser.add_argument("--joint-map", type=Path, metavar="FILE",
                         help="TOML of body point = \"joint name\" for the recording's rig (see docs/features.md)")
+    parser.add_argument("--distinct", action="store_true",
+                        help="one row per transition family (its representative; see docs/transitions.md)")
     parser.add_argument("--seconds", action="store_true",
                         help="show intervals in seconds at the library frame rate (JSON/CSV: extra *_s columns)")
     add_results_options(parser)
@@ -56,13 +58,17 @@ def run_query(args) -> int:
     if args.asf is not None and args.amc is None:
         print("wtsj query: --asf goes with --amc", file=sys.stderr)
         return EXIT_USAGE
+    if args.distinct and args.seq_id is None:
+        print("wtsj query: --distinct goes with SEQ_ID (families are stored for library sequences)", file=sys.stderr)
+        return EXIT_USAGE
     if args.joint_map is not None and args.amc is None:
         print("wtsj query: --joint-map goes with --amc/--motion", file=sys.stderr)
         return EXIT_USAGE
     try:
         out = default_out(args)
         if args.seq_id is not None:
-            rows, params = connectable_sequences(out, args.seq_id, args.eps, args.l, args.delta)
+            rows, params = connectable_sequences(out, args.seq_id, args.eps, args.l, args.delta,
+                                                 distinct=args.distinct)
             title = f"query {args.seq_id} ({params.label()})"
         else:
             rows, params, name = _online_query(out, args)

@@ -19,7 +19,8 @@ import pandas as pd
 
 from wtsj_core import score_and_time_scale
 
-_CONNECTION = "struct<a_start:int,a_end:int,b_start:int,b_end:int,score:int,time_scale:double>"
+_CONNECTION = ("struct<a_start:int,a_end:int,b_start:int,b_end:int,score:int,time_scale:double,family:int,"
+               "representative:boolean>")
 PAIR_RESULTS = f"seq_a string, ver_a int, seq_b string, ver_b int, refined boolean, found array<{_CONNECTION}>"
 
 
@@ -95,7 +96,7 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
             if not blocks_may_connect(sP, sQ, eps, l):
                 continue
             found, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method)
-            rows.append((a, versions[a], b, versions[b], stats.regions > 0, _connection_dicts(found)))
+            rows.append((a, versions[a], b, versions[b], stats.regions > 0, _connection_dicts(P, Q, found, eps)))
         if rows:
             yield pd.DataFrame(rows, columns=["seq_a", "ver_a", "seq_b", "ver_b", "refined", "found"])
 
@@ -104,10 +105,49 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
     return tiled.mapInPandas(join_batches, PAIR_RESULTS)
 
 
-def _connection_dicts(rows: np.ndarray) -> list[dict]:
+def _connection_dicts(P, Q, rows: np.ndarray, eps: float) -> list[dict]:
+    families, representative = pair_families(P, Q, rows, eps)
     score, time_scale = score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
     return [{"a_start": int(r[0]), "a_end": int(r[1]), "b_start": int(r[2]), "b_end": int(r[3]),
-             "score": int(s), "time_scale": float(t)} for r, s, t in zip(rows, score, time_scale)]
+             "score": int(s), "time_scale": float(t), "family": int(f), "representative": bool(c)}
+            for r, s, t, f, c in zip(rows, score, time_scale, families, representative)]
+
+
+def pair_families(P, Q, rows: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Transition families of one pair's connections and each family's representative.
+
+    Parameters
+    ----------
+    P, Q : numpy.ndarray
+        The pair's checked frames (rows = P).
+    rows : numpy.ndarray
+        ``(k, 4)`` its maximal connections.
+    eps : float
+        The matching threshold.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(family, representative)`` as :func:`wtsj_core.connection_families` and
+        :func:`wtsj_core.family_representatives` give them. The best path (its mean frame
+        distance breaks ties) is computed only for the connections tied for the longest in
+        their family, so it costs nothing where a family has one longest member.
+    """
+    from wtsj_core import best_path, connection_families, family_representatives
+
+    families = connection_families(rows)
+    p_len, q_len = rows[:, 1] - rows[:, 0] + 1, rows[:, 3] - rows[:, 2] + 1
+    key = np.stack([np.minimum(p_len, q_len), p_len + q_len], axis=1)
+    mean_costs = np.zeros(len(rows))
+    for family in np.unique(families):
+        members = np.flatnonzero(families == family)
+        longest = key[members[np.lexsort((-key[members, 1], -key[members, 0]))[0]]]  # score, then frames
+        top = [k for k in members if (key[k] == longest).all()]
+        if len(top) > 1:
+            for k in top:
+                path, cost = best_path(P, Q, rows[k], eps)
+                mean_costs[k] = cost / len(path)
+    return families, family_representatives(rows, families, mean_costs)
 
 
 def connection_rows(pair_results_df, eps: float, l: int, delta: float, run_id: str):
@@ -132,5 +172,5 @@ def connection_rows(pair_results_df, eps: float, l: int, delta: float, run_id: s
     found = pair_results_df.select("seq_a", "ver_a", "seq_b", "ver_b", F.explode("found").alias("c"))
     return found.select(
         "seq_a", "ver_a", "seq_b", "ver_b", "c.a_start", "c.a_end", "c.b_start", "c.b_end", "c.score",
-        "c.time_scale", F.lit(float(eps)).alias("eps"), F.lit(int(l)).alias("l"),
+        "c.time_scale", "c.family", "c.representative", F.lit(float(eps)).alias("eps"), F.lit(int(l)).alias("l"),
         F.lit(float(delta)).alias("delta"), F.lit(run_id).alias("run_id"))

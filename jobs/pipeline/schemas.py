@@ -19,7 +19,8 @@ BLOCKS = (
 )
 CONNECTIONS = (
     "seq_a string, ver_a int, seq_b string, ver_b int, a_start int, a_end int, b_start int, b_end int, "
-    "score int, time_scale double, eps double, l int, delta double, run_id string"
+    "score int, time_scale double, family int, representative boolean, eps double, l int, delta double, "
+    "run_id string"
 )
 JOINED = "seq_id string, version int, eps double, l int, delta double, run_id string"
 RUNS = (

@@ -10,14 +10,15 @@ import json
 
 import pandas as pd
 
-from jobs.results import (FILE_COLUMNS, ROW_COLUMNS, RunParams, add_file_frames, check_sequence_id, resolve_run,
+from jobs.results import (FAMILY_COLUMNS, FILE_COLUMNS, ROW_COLUMNS, RunParams, add_file_frames, check_sequence_id, resolve_run,
                           sequence_rows, source_of)
 from jobs.text_table import format_table
 
 FORMATS = ("table", "json", "csv")
 
 
-def connectable_sequences(out, seq_id: str, eps=None, l=None, delta=None) -> tuple[pd.DataFrame, RunParams]:
+def connectable_sequences(out, seq_id: str, eps=None, l=None, delta=None, *,
+                          distinct: bool = False) -> tuple[pd.DataFrame, RunParams]:
     """Every maximal l-connection of a library sequence with the others (the paper's Table II).
 
     Parameters
@@ -28,12 +29,15 @@ def connectable_sequences(out, seq_id: str, eps=None, l=None, delta=None) -> tup
         The query: a sequence of the library.
     eps, l, delta : optional
         Parameter set (default: the latest done run's; see :func:`jobs.results.resolve_run`).
+    distinct : bool, optional
+        One row per transition family: its representative only.
 
     Returns
     -------
     tuple
-        ``(rows, params)``: rows with columns :data:`ROW_COLUMNS` and :data:`FILE_COLUMNS` (the
-        same intervals in the files' own frame numbers), and the :class:`RunParams` used.
+        ``(rows, params)``: rows with columns :data:`ROW_COLUMNS`, :data:`FAMILY_COLUMNS` and
+        :data:`FILE_COLUMNS` (the same intervals in the files' own frame numbers), and the
+        :class:`RunParams` used.
 
     Raises
     ------
@@ -43,7 +47,10 @@ def connectable_sequences(out, seq_id: str, eps=None, l=None, delta=None) -> tup
     params = resolve_run(out, eps, l, delta)
     check_sequence_id(out, seq_id, params)
     query_source = source_of(params.state.current, seq_id, params.frame_rate)
-    return add_file_frames(sequence_rows(out, seq_id, params), params, query_source), params
+    rows = sequence_rows(out, seq_id, params)
+    if distinct:
+        rows = rows[rows.representative.astype(bool)].reset_index(drop=True)
+    return add_file_frames(rows, params, query_source), params
 
 
 SECOND_COLUMNS = ["query_start_s", "query_end_s", "seq_start_s", "seq_end_s"]
@@ -69,12 +76,13 @@ def format_rows(rows: pd.DataFrame, fmt: str, title: str = "query", *, frame_rat
     str
         Without a trailing newline.
     """
-    columns = ROW_COLUMNS + [c for c in FILE_COLUMNS if c in rows.columns]
+    columns = ROW_COLUMNS + [c for c in FAMILY_COLUMNS + FILE_COLUMNS if c in rows.columns]
     if frame_rate is not None:
         rows = rows.assign(**{f"{c}_s": rows[c] / float(frame_rate) for c in ROW_COLUMNS[1:5]})
         columns += SECOND_COLUMNS
     if fmt == "json":
-        kind = lambda k: str if k == "seq" else float if k == "time_scale" or k.endswith("_s") else int  # noqa: E731
+        kind = lambda k: (str if k == "seq" else float if k == "time_scale" or k.endswith("_s")  # noqa: E731
+                          else bool if k == "representative" else int)
         records = [{k: kind(k)(v) for k, v in zip(columns, r)} for r in rows[columns].itertuples(index=False)]
         return json.dumps(records)
     if fmt == "csv":
