@@ -28,8 +28,36 @@ from .matching import _squared_distance
 from .validation import check_eps, check_pair
 
 
-def _overlap(a0, a1, b0, b1):
-    return np.minimum(a1, b1) - np.maximum(a0, b0) + 1
+@numba.njit(cache=True)
+def _find(parent, x):
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]
+        x = parent[x]
+    return x
+
+
+@numba.njit(cache=True)
+def _half_overlap(a0, a1, b0, b1):
+    common = min(a1, b1) - max(a0, b0) + 1
+    return 2 * common >= min(a1 - a0 + 1, b1 - b0 + 1)
+
+
+@numba.njit(cache=True)
+def _family_roots(rows):
+    # Union-find over every linked pair: O(k^2) interval tests, compiled.
+    k = rows.shape[0]
+    parent = np.arange(k)
+    for i in range(k):
+        for j in range(i + 1, k):
+            if _half_overlap(rows[i, 0], rows[i, 1], rows[j, 0], rows[j, 1]) and \
+                    _half_overlap(rows[i, 2], rows[i, 3], rows[j, 2], rows[j, 3]):
+                a, b = _find(parent, i), _find(parent, j)
+                if a != b:
+                    parent[max(a, b)] = min(a, b)
+    roots = np.empty(k, dtype=np.int64)
+    for i in range(k):
+        roots[i] = _find(parent, i)
+    return roots
 
 
 def connection_families(rows) -> np.ndarray:
@@ -45,35 +73,14 @@ def connection_families(rows) -> np.ndarray:
     numpy.ndarray
         ``(k,)`` int64 family ids, 0 for the family of ``rows[0]``, then in order of first member.
     """
-    rows = np.asarray(rows, dtype=np.int64).reshape(-1, 4)
-    k = len(rows)
-    parent = np.arange(k)
-
-    def find(x):
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    p_len = rows[:, 1] - rows[:, 0] + 1
-    q_len = rows[:, 3] - rows[:, 2] + 1
-    for i in range(k):
-        # Connections after i linked to it: vectorized over j, union-find over the links.
-        j = np.arange(i + 1, k)
-        if not len(j):
-            break
-        p_ok = 2 * _overlap(rows[i, 0], rows[i, 1], rows[j, 0], rows[j, 1]) >= np.minimum(p_len[i], p_len[j])
-        q_ok = 2 * _overlap(rows[i, 2], rows[i, 3], rows[j, 2], rows[j, 3]) >= np.minimum(q_len[i], q_len[j])
-        for other in j[p_ok & q_ok]:
-            a, b = find(i), find(int(other))
-            if a != b:
-                parent[max(a, b)] = min(a, b)
-    roots = np.array([find(x) for x in range(k)], dtype=np.int64)
+    rows = np.ascontiguousarray(np.asarray(rows, dtype=np.int64).reshape(-1, 4))
+    if not len(rows):
+        return np.zeros(0, dtype=np.int64)
+    roots = _family_roots(rows)
     _, first, inverse = np.unique(roots, return_index=True, return_inverse=True)
-    order = np.argsort(first)  # number families by their first member
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return rank[inverse].astype(np.int64)
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[np.argsort(first)] = np.arange(len(first))  # number families by their first member
+    return rank[inverse.reshape(-1)]
 
 
 @numba.njit(cache=True)
