@@ -20,7 +20,7 @@ INSTALL_REQUIRES = [
 ]
 # Used by the tests and the README's query examples, not by the package.
 EXTRAS_REQUIRE = {"test": ["pytest==9.2.0", "hypothesis==6.173.2", "duckdb==2.0.1", "nbclient==0.11.0",
-                           "ipykernel==7.4.0", "bvhio==1.5.4"]}
+                           "ipykernel==7.4.0", "bvhio==1.5.4", "networkx==3.6.1"]}
 
 
 

@@ -58,6 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
     from jobs.cli.runs import add_runs_arguments
 
     add_runs_arguments(commands.add_parser("runs", help="the runs of a results folder, with their stages"))
+    from jobs.cli.graph import add_graph_arguments
+
+    add_graph_arguments(commands.add_parser("graph", help="export the motion graph (sequences, transition families)"))
     return parser
 
 
@@ -97,7 +100,7 @@ def _run_join(args, config) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Run the ``wtsj`` command; returns the process exit status."""
     args = build_parser().parse_args(argv)
-    if args.command in ("query", "plot", "runs"):
+    if args.command in ("query", "plot", "runs", "graph"):
         return args.handler(args)
     if args.command in ("all-pairs", "demo"):
         from jobs.all_pairs import run_from_args
