@@ -136,17 +136,21 @@ def load_config(path: str | Path | None = None, **overrides) -> Config:
         Unreadable file, unknown section or key, wrong type, or out-of-range value.
     """
     path = Path(path) if path is not None else DEFAULT_CONFIG
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"config file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    raw = _read_toml(path, "config file")
     flat = _flatten_checked(raw, path)
     if overrides.get("l") is not None and overrides.get("min_seconds") is None:
         flat["min_seconds"] = None
     flat.update({k: v for k, v in overrides.items() if v is not None})
     return _build(flat, path)
+
+
+def _read_toml(path: Path, what: str) -> dict:
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{what} not found: {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
 
 
 def _flatten_checked(raw: dict, path: Path) -> dict:
@@ -198,13 +202,7 @@ def read_joint_map(path: str | Path) -> dict:
     ConfigError
         If the file is missing or not TOML.
     """
-    path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"joint map file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    raw = _read_toml(Path(path), "joint map file")
     return raw["skeleton"].get("joints", {}) if isinstance(raw.get("skeleton"), dict) else raw
 
 

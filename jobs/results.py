@@ -546,9 +546,9 @@ def add_file_frames(rows: pd.DataFrame, params: RunParams, query_source=None) ->
     from wtsj_core.mocap import source_frames
 
     current = params.state.current if params.state is not None else None
-    sources = [source_of(current, seq, params.frame_rate) for seq in rows.seq]
-    rates = np.array([rate for rate, _ in sources], dtype=np.float64).reshape(-1)
-    counts = np.array([count for _, count in sources], dtype=np.float64).reshape(-1)
+    sources = {seq: source_of(current, seq, params.frame_rate) for seq in set(rows.seq)}
+    rates = np.array([sources[seq][0] for seq in rows.seq], dtype=np.float64).reshape(-1)
+    counts = np.array([sources[seq][1] for seq in rows.seq], dtype=np.float64).reshape(-1)
     counts[np.isnan(counts)] = np.inf
     file = lambda column, rate, count: np.asarray(  # noqa: E731
         source_frames(rows[column].to_numpy(), rate, params.frame_rate, count), dtype=np.int64).reshape(-1)

@@ -123,30 +123,32 @@ def occupancy_bits(cells: pd.DataFrame) -> tuple[list[str], np.ndarray, np.ndarr
 
 
 @numba.njit(cache=True)
+def _candidate(own, near, is_new, only_new, a, b):
+    # Sequence b occupies a cell next to one of a's (and one of them is new, if asked).
+    if only_new and not (is_new[a] or is_new[b]):
+        return False
+    for w in range(own.shape[1]):
+        if near[a, w] & own[b, w]:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
 def _pairs_of_rows(own, near, is_new, first, last, only_new):
-    # Pairs (a, b), first <= a < last, a < b, with near[a] & own[b] != 0 (and one of them new).
-    n, words = own.shape
+    # Pairs (a, b), first <= a < last, a < b. Two passes (count, then fill): no growable output.
+    n = own.shape[0]
     count = 0
     for a in range(first, last):
         for b in range(a + 1, n):
-            if only_new and not (is_new[a] or is_new[b]):
-                continue
-            for w in range(words):
-                if near[a, w] & own[b, w]:
-                    count += 1
-                    break
+            count += _candidate(own, near, is_new, only_new, a, b)
     out = np.empty((count, 2), dtype=np.int64)
     k = 0
     for a in range(first, last):
         for b in range(a + 1, n):
-            if only_new and not (is_new[a] or is_new[b]):
-                continue
-            for w in range(words):
-                if near[a, w] & own[b, w]:
-                    out[k, 0] = a
-                    out[k, 1] = b
-                    k += 1
-                    break
+            if _candidate(own, near, is_new, only_new, a, b):
+                out[k, 0] = a
+                out[k, 1] = b
+                k += 1
     return out
 
 

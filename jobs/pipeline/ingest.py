@@ -87,7 +87,7 @@ def load_sequence(seq_id: str, version: int, subject: str, source: str, run_id: 
         ``size``, ``mtime_ns`` and ``sha256`` describe the file as it was read and
         ``ingest_key`` the settings (the next run re-ingests the file when either changes).
     """
-    from wtsj_core.mocap import MocapParseError, geometric_features, read_motion, resample_motion
+    from wtsj_core.mocap import MocapParseError, load_recording
 
     size, mtime_ns = file_stat(source)
     row = {"seq_id": seq_id, "version": int(version), "subject": subject, "source": source, "size": size,
@@ -98,10 +98,8 @@ def load_sequence(seq_id: str, version: int, subject: str, source: str, run_id: 
             features = read_feature_file(source)
             source_rate, source_frames = settings.frame_rate, len(features)
         else:
-            motion = read_motion(source)
-            source_rate, source_frames = motion.frame_rate, motion.n_frames
-            features = geometric_features(resample_motion(motion, settings.frame_rate),
-                                          joint_map=dict(settings.joint_map), up=settings.up)
+            features, source_rate, source_frames = load_recording(
+                source, frame_rate=settings.frame_rate, joint_map=dict(settings.joint_map), up=settings.up)
         if len(features) == 0:
             raise ValueError("no frames")
     except (MocapParseError, ValueError, OSError) as exc:

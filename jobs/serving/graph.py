@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from jobs.results import library_connections, resolve_run, source_of
+from jobs.results import library_connections, read_table, resolve_run, source_of
 
 FORMATS = (".graphml", ".json")
 _EDGE_FIELDS = (("family", "int"), ("a_start", "int"), ("a_end", "int"), ("b_start", "int"), ("b_end", "int"),
@@ -45,8 +45,6 @@ def motion_graph(out, eps=None, l=None, delta=None) -> dict:
         rate, count = source_of(current, seq_id, params.frame_rate)
         nodes.append({"id": seq_id, "source_frame_rate": rate,
                       "source_frames": None if count != count else int(count)})
-    from jobs.results import read_table
-
     frames = read_table(out, "sequences", columns=["seq_id", "version", "n_frames"])
     n_frames = {(s, int(v)): int(n) for s, v, n in zip(frames.seq_id, frames.version, frames.n_frames)}
     for node in nodes:

@@ -413,11 +413,9 @@ def read_query_features(path, asf=None, npy: bool = False, *, frame_rate: float 
 
         features = read_feature_file(path)
         return features, None, len(features)
-    from wtsj_core.mocap import geometric_features, read_motion, resample_motion
+    from wtsj_core.mocap import load_recording
 
-    motion = read_motion(path, asf)
-    features = geometric_features(resample_motion(motion, frame_rate), joint_map=joint_map)
-    return features, motion.frame_rate, motion.n_frames
+    return tuple(load_recording(path, asf, frame_rate=frame_rate, joint_map=joint_map))
 
 
 @numba.njit(cache=True)

@@ -13,7 +13,7 @@ from .bvh import read_bvh
 from .errors import MocapParseError
 from .features import FEATURE_DIM, FEATURE_NAMES, FEATURES, Feature, geometric_features, raw_features
 from .frame_rate import check_frame_rate, resample_motion, resampled_frame_count, source_frames
-from .library import find_skeleton, iter_library, load_features, read_motion, sequence_ids
+from .library import Recording, find_skeleton, iter_library, load_features, load_recording, read_motion, sequence_ids
 from .motion import Motion
 from .orientation import UP_AXES, detect_up_axis
 from .rigs import BODY_POINTS, RIGS, RigError, normalize_joint_name, resolve_body_points
@@ -21,9 +21,9 @@ from .skeleton import Bone, Root, Skeleton, Units
 
 __all__ = [
     "BODY_POINTS", "Bone", "CMU_FRAME_RATE", "FEATURES", "FEATURE_DIM", "FEATURE_NAMES", "Feature",
-    "MocapParseError", "Motion", "RIGS", "RigError", "Root", "Skeleton", "UP_AXES", "Units", "body_unit",
+    "MocapParseError", "Motion", "RIGS", "Recording", "RigError", "Root", "Skeleton", "UP_AXES", "Units", "body_unit",
     "check_frame_rate", "detect_up_axis", "find_skeleton", "geometric_features", "iter_library",
-    "load_features", "normalize_joint_name", "raw_features", "read_amc", "read_asf", "read_bvh",
+    "load_features", "load_recording", "normalize_joint_name", "raw_features", "read_amc", "read_asf", "read_bvh",
     "read_motion", "resample_motion", "resampled_frame_count", "resolve_body_points", "sequence_ids",
     "source_frames",
 ]

@@ -4,6 +4,7 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping
 from os import PathLike
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -174,5 +175,38 @@ def load_features(path: str | PathLike[str], asf: str | PathLike[str] | None = N
     FileNotFoundError
         If a file, or the skeleton beside the AMC file, is missing.
     """
-    motion = resample_motion(read_motion(path, asf), frame_rate)
-    return geometric_features(motion, joint_map=joint_map, up=up)
+    return load_recording(path, asf, frame_rate=frame_rate, joint_map=joint_map, up=up).features
+
+
+class Recording(NamedTuple):
+    """A recording's features, and the frame rate and frame count the file itself has."""
+
+    features: np.ndarray  # (n_frames, 30) float32 at the requested rate
+    source_frame_rate: float
+    source_frames: int
+
+
+def load_recording(path: str | PathLike[str], asf: str | PathLike[str] | None = None, *,
+                   frame_rate: float | None = None, joint_map: Mapping[str, str] | None = None,
+                   up: str = "auto") -> Recording:
+    """Like :func:`load_features`, also keeping the source file's own frame rate and count.
+
+    Parameters
+    ----------
+    path, asf, frame_rate, joint_map, up
+        As for :func:`load_features`.
+
+    Returns
+    -------
+    Recording
+        ``features`` as :func:`load_features` returns them; ``source_frame_rate`` and
+        ``source_frames`` of the file, to map frames back to it (:func:`source_frames`).
+
+    Raises
+    ------
+    MocapParseError, FileNotFoundError
+        As for :func:`load_features`.
+    """
+    motion = read_motion(path, asf)
+    features = geometric_features(resample_motion(motion, frame_rate), joint_map=joint_map, up=up)
+    return Recording(features, float(motion.frame_rate), int(motion.n_frames))
