@@ -129,3 +129,34 @@ def write_bvh_from_amc(path: Path, skeleton: Skeleton, channels: dict[str, np.nd
     body = [" ".join(f"{v:.10f}" for v in row) for row in values]
     path.write_text("\n".join(header + body) + "\n")
     return path
+
+
+# -- an independent BVH reader ------------------------------------------------------------------
+def bvhio_world_positions(path: Path, frames: list[int]) -> dict[str, np.ndarray]:
+    """World position of every joint in ``frames`` as bvhio computes it: name -> (k, 3)."""
+    import bvhio
+
+    root = bvhio.readAsHierarchy(str(path))
+    layout = root.layout()
+    positions: dict[str, list] = {joint.Name: [] for joint, _, _ in layout}
+    for frame in frames:
+        root.loadPose(frame)
+        for joint, _, _ in layout:
+            p = joint.PositionWorld
+            positions[joint.Name].append((p.x, p.y, p.z))
+    return {name: np.array(values) for name, values in positions.items()}
+
+
+def check_against_bvhio(path: Path) -> None:
+    """Assert that our BVH world positions equal bvhio's (PyPI) on a few frames of ``path``."""
+    from wtsj_core.mocap import read_bvh
+
+    motion = read_bvh(path)
+    frames = sorted({0, 1, motion.n_frames // 3, motion.n_frames // 2, motion.n_frames - 1})
+    reference = bvhio_world_positions(path, frames)
+    assert set(reference) <= set(motion.joint_names)
+    scale = max(1.0, float(np.abs(motion.positions).max()))
+    for name, expected in reference.items():
+        ours = motion.positions[frames, motion.joint_index(name)]
+        # bvhio computes in float32 (glm): agreement to 1e-5 of the motion's extent.
+        np.testing.assert_allclose(ours, expected, rtol=0, atol=1e-5 * scale, err_msg=f"{path.name}: {name}")

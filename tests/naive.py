@@ -191,3 +191,44 @@ def naive_best_path_cost(P, Q, connection, eps):
     if M[p0, q0]:
         walk(p0, q0, 0.0)
     return best
+
+
+def naive_quaternion(R):
+    """The unit quaternion ``(w, x, y, z)``, ``w >= 0``, of one rotation matrix.
+
+    Bar-Itzhack's method: the eigenvector of the largest eigenvalue of a symmetric 4 x 4 matrix
+    built from ``R`` (no case analysis, unlike the fast path).
+    """
+    R = np.asarray(R, dtype=np.float64)
+    K = np.array([
+        [R[0, 0] - R[1, 1] - R[2, 2], R[1, 0] + R[0, 1], R[2, 0] + R[0, 2], R[2, 1] - R[1, 2]],
+        [R[1, 0] + R[0, 1], R[1, 1] - R[0, 0] - R[2, 2], R[2, 1] + R[1, 2], R[0, 2] - R[2, 0]],
+        [R[2, 0] + R[0, 2], R[2, 1] + R[1, 2], R[2, 2] - R[0, 0] - R[1, 1], R[1, 0] - R[0, 1]],
+        [R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1], R[0, 0] + R[1, 1] + R[2, 2]],
+    ]) / 3.0
+    values, vectors = np.linalg.eigh(K)
+    x, y, z, w = vectors[:, np.argmax(values)]
+    q = np.array([w, x, y, z])
+    return -q if w < 0 else q
+
+
+def naive_axis_rotation(axis, angle):
+    """Rodrigues' formula: the rotation by ``angle`` radians about the unit vector ``axis``."""
+    axis = np.asarray(axis, dtype=np.float64)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def naive_slerp_matrix(R0, R1, t):
+    """The rotation a fraction ``t`` of the way from ``R0`` to ``R1`` along the shorter arc.
+
+    ``R0 @ exp(t log(R0^T R1))``, with the relative rotation's axis and angle read from its
+    matrix (trace and skew part).
+    """
+    relative = np.asarray(R0).T @ np.asarray(R1)
+    angle = np.arccos(np.clip((np.trace(relative) - 1) / 2, -1.0, 1.0))
+    if angle < 1e-9:
+        return np.asarray(R0, dtype=np.float64).copy()
+    axis = np.array([relative[2, 1] - relative[1, 2], relative[0, 2] - relative[2, 0],
+                     relative[1, 0] - relative[0, 1]]) / (2 * np.sin(angle))
+    return np.asarray(R0) @ naive_axis_rotation(axis, t * angle)

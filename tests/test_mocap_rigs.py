@@ -19,6 +19,7 @@ from wtsj_core.mocap import (BODY_POINTS, RIGS, MocapParseError, RigError, iter_
 
 from .bvh_edit import every_kth_frame, renamed_joints, z_up_scaled
 from .conftest import SHARED
+from .mocap_helpers import check_against_bvhio
 
 BVH = SHARED / "data" / "bvh"
 RIG_OF_FOLDER = {"bandai1": "unity-bandai", "cmu-cgspeed": "cmu-cgspeed", "xia": "motionbuilder"}
@@ -41,40 +42,14 @@ def bandai2_file(tmp_path_factory) -> Path:
     return folder / member.name
 
 
-def _bvhio_world_positions(path: Path, frames: list[int]) -> dict[str, np.ndarray]:
-    import bvhio
-
-    root = bvhio.readAsHierarchy(str(path))
-    layout = root.layout()
-    positions: dict[str, list] = {joint.Name: [] for joint, _, _ in layout}
-    for frame in frames:
-        root.loadPose(frame)
-        for joint, _, _ in layout:
-            p = joint.PositionWorld
-            positions[joint.Name].append((p.x, p.y, p.z))
-    return {name: np.array(values) for name, values in positions.items()}
-
-
-def _check_against_bvhio(path: Path) -> None:
-    motion = read_bvh(path)
-    frames = sorted({0, 1, motion.n_frames // 3, motion.n_frames // 2, motion.n_frames - 1})
-    reference = _bvhio_world_positions(path, frames)
-    assert set(reference) <= set(motion.joint_names)
-    scale = max(1.0, float(np.abs(motion.positions).max()))
-    for name, expected in reference.items():
-        ours = motion.positions[frames, motion.joint_index(name)]
-        # bvhio computes in float32 (glm): agreement to 1e-5 of the motion's extent.
-        np.testing.assert_allclose(ours, expected, rtol=0, atol=1e-5 * scale, err_msg=f"{path.name}: {name}")
-
-
 @pytest.mark.parametrize("folder", sorted(RIG_OF_FOLDER))
 def test_world_positions_agree_with_bvhio(folder):
     for path in _files(folder)[:2]:
-        _check_against_bvhio(path)
+        check_against_bvhio(path)
 
 
 def test_bandai2_world_positions_agree_with_bvhio(bandai2_file):
-    _check_against_bvhio(bandai2_file)
+    check_against_bvhio(bandai2_file)
 
 
 def test_six_channel_joints_take_their_position_channels_as_the_bone():

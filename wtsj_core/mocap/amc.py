@@ -12,8 +12,9 @@ from os import PathLike
 
 import numpy as np
 
+from .channels import ChannelMotion, JointChannels, format_values
 from .errors import MocapParseError
-from .kinematics import forward_kinematics, rest_positions
+from .kinematics import axis_frame, forward_kinematics, forward_kinematics_with_rotations, rest_positions
 from .motion import Motion
 from .skeleton import Skeleton
 from .source import parse_floats, read_lines
@@ -231,3 +232,193 @@ def _parse_lines(path, lines: list[str], start: int, counts: dict[str, int]):
     values = {name: np.array(row, dtype=np.float64).reshape(n_frames, counts[name])
               for name, row in rows.items()}
     return values, np.array(frame_numbers, dtype=np.int64), np.array(frame_lines, dtype=np.int64)
+
+
+def read_amc_channel_motion(path: str | PathLike[str], skeleton: Skeleton, asf: str | PathLike[str] = "",
+                            frame_rate: float = CMU_FRAME_RATE) -> ChannelMotion:
+    """Read an AMC file's channel values, to edit them and write an AMC back.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.amc`` file.
+    skeleton : Skeleton
+        Its skeleton.
+    asf : str or path-like, optional
+        The skeleton's file, named in the header of files written.
+    frame_rate : float, optional
+        Frames per second (AMC files do not store it).
+
+    Returns
+    -------
+    ChannelMotion
+        Its rig is an :class:`AmcRig`; angles converted to degrees.
+
+    Raises
+    ------
+    MocapParseError
+        As :func:`read_amc`.
+    """
+    read_amc(path, skeleton, frame_rate)  # the checks of read_amc, including finite positions
+    channels = read_amc_channels(path, skeleton)
+    rig = AmcRig(skeleton, str(asf))
+    to_degrees = np.rad2deg if channels.angle_unit == "rad" else np.asarray
+    columns = []
+    for name, _, rotation in rig.layout():
+        value = np.asarray(channels.values[name], dtype=np.float64)
+        if rotation is not None:
+            value = value.copy()
+            value[:, rotation] = to_degrees(value[:, rotation])
+        columns.append(value)
+    return ChannelMotion(rig, np.concatenate(columns, axis=1), float(frame_rate), str(path))
+
+
+@dataclass(frozen=True, eq=False)
+class AmcRig:
+    """An ASF skeleton as the rig of AMC channel values (root first, then bones with dof).
+
+    Attributes
+    ----------
+    skeleton : Skeleton
+        The parsed skeleton.
+    asf : str
+        Its file ("" if unknown), named in the header of AMC files written.
+    """
+
+    skeleton: Skeleton
+    asf: str = ""
+    format = "amc"
+    suffix = ".amc"
+
+    @property
+    def length_scale(self) -> float:
+        """Meters per ASF length unit (``Motion.positions`` of AMC are in meters)."""
+        return self.skeleton.meters_per_unit
+
+    def layout(self) -> list[tuple[str, int, list[int] | None]]:
+        """``(name, value count, rotation columns within its values)`` of the root and every bone with dof.
+
+        Returns
+        -------
+        list of tuple
+        """
+        root = self.skeleton.root.order
+        entries = [("root", len(root), [k for k, c in enumerate(root) if c.startswith("R")])]
+        entries += [(bone.name, len(bone.dof), list(range(len(bone.dof)))) for bone in self.skeleton.bones
+                    if bone.dof]
+        return entries
+
+    def signature(self) -> tuple:
+        """The root channels, and every bone's name, parent and dof.
+
+        Returns
+        -------
+        tuple
+        """
+        parents = self.skeleton.parents
+        return (self.skeleton.root.order,) + tuple(
+            (bone.name, int(parents[k + 1]), bone.dof) for k, bone in enumerate(self.skeleton.bones))
+
+    def channel_joints(self) -> tuple[JointChannels, ...]:
+        """The root and the bones with dof, in :meth:`layout` order.
+
+        Returns
+        -------
+        tuple of JointChannels
+        """
+        unit = self.skeleton.units.angle
+        root = self.skeleton.root
+        joints = [JointChannels(
+            name="root", position=tuple(root.order.index(f"T{a}") if f"T{a}" in root.order else -1 for a in "XYZ"),
+            rotation=tuple(k for k, c in enumerate(root.order) if c.startswith("R")),
+            axes="".join(c[1].lower() for c in root.order if c.startswith("R")),
+            frame=axis_frame(root.orientation, root.axis, unit))]
+        column = len(root.order)
+        for bone in self.skeleton.bones:
+            if not bone.dof:
+                continue
+            joints.append(JointChannels(
+                name=bone.name, position=(-1, -1, -1), rotation=tuple(range(column, column + len(bone.dof))),
+                axes="".join(d[1] for d in bone.dof), frame=axis_frame(bone.axis, bone.axis_order, unit)))
+            column += len(bone.dof)
+        return tuple(joints)
+
+    def global_frames(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World position (meters) and rotation of every joint in every frame.
+
+        Parameters
+        ----------
+        values : ndarray, shape (n_frames, n_columns)
+            Frame values, angles in degrees.
+
+        Returns
+        -------
+        positions : ndarray, shape (n_frames, n_joints, 3)
+        rotations : ndarray, shape (n_frames, n_joints, 3, 3)
+            The rotation applied to the joint's children's offsets (``L`` of its bone).
+        """
+        return forward_kinematics_with_rotations(self.skeleton, self.split(values), "deg")
+
+    def split(self, values: np.ndarray) -> dict[str, np.ndarray]:
+        """Frame values as the per-bone arrays of :func:`forward_kinematics` (angles in degrees).
+
+        Parameters
+        ----------
+        values : ndarray, shape (n_frames, n_columns)
+
+        Returns
+        -------
+        dict of str to ndarray
+        """
+        channels, column = {}, 0
+        for name, count, _ in self.layout():
+            channels[name] = values[:, column : column + count]
+            column += count
+        return channels
+
+    def motion(self, values: np.ndarray, frame_rate: float, source: str = "") -> Motion:
+        """Joint positions (meters) of channel values by ASF/AMC forward kinematics.
+
+        Parameters
+        ----------
+        values : ndarray, shape (n_frames, n_columns)
+            Frame values, angles in degrees.
+        frame_rate : float
+            Frames per second.
+        source : str, optional
+            File name for messages.
+
+        Returns
+        -------
+        Motion
+        """
+        positions = forward_kinematics(self.skeleton, self.split(values), "deg")
+        return Motion(positions=positions, joint_names=self.skeleton.joint_names,
+                      parents=self.skeleton.parents.copy(), frame_rate=float(frame_rate),
+                      rest_positions=rest_positions(self.skeleton), source=source)
+
+    def write(self, path: str | PathLike[str], values: np.ndarray, frame_rate: float) -> None:
+        """Write an AMC file (``:FULLY-SPECIFIED``, ``:DEGREES``, frames numbered from 1).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The file.
+        values : ndarray, shape (n_frames, n_columns)
+            Frame values, angles in degrees.
+        frame_rate : float
+            Not stored: AMC files have no rate (the header comment names it).
+
+        Returns
+        -------
+        None
+        """
+        names = [name for name, _, _ in self.layout()]
+        per_bone = {name: format_values(part) for name, part in self.split(values).items()}
+        lines = [f"# {len(values)} frames at {frame_rate:g} frames per second",
+                 f"#!OML:ASF {self.asf}" if self.asf else "#!OML:ASF", ":FULLY-SPECIFIED", ":DEGREES"]
+        for frame in range(len(values)):
+            lines.append(str(frame + 1))
+            lines += [f"{name} {per_bone[name][frame]}" for name in names]
+        with open(path, "w", encoding="latin-1", newline="\n") as handle:
+            handle.write("\n".join(lines) + "\n")

@@ -19,6 +19,7 @@ from os import PathLike
 
 import numpy as np
 
+from .channels import ChannelMotion, JointChannels, format_values
 from .errors import MocapParseError
 from .motion import Motion
 from .rotations import euler_rotations
@@ -58,20 +59,165 @@ def read_bvh(path: str | PathLike[str], length_scale: float = 1.0) -> Motion:
         For malformed input: empty file, bad hierarchy syntax, unknown channel, non-numeric
         value, wrong value count on a frame line, fewer or more frame lines than ``Frames:``.
     """
+    rig, values, frame_time, frame_lines = _read(path)
+    return rig.motion(values, 1.0 / frame_time, str(path), frame_lines=frame_lines, length_scale=length_scale)
+
+
+def read_bvh_channels(path: str | PathLike[str]) -> ChannelMotion:
+    """Read a BVH file's hierarchy and channel values, to edit them and write a BVH back.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.bvh`` file.
+
+    Returns
+    -------
+    ChannelMotion
+        Its rig is a :class:`BvhRig`; ``values`` are the frame lines' numbers.
+
+    Raises
+    ------
+    MocapParseError
+        As :func:`read_bvh`.
+    """
+    rig, values, frame_time, frame_lines = _read(path)
+    rig.motion(values, 1.0 / frame_time, str(path), frame_lines=frame_lines)  # the checks of read_bvh
+    return ChannelMotion(rig, values, 1.0 / frame_time, str(path))
+
+
+def _read(path):
     lines = read_lines(path)
-    joints, motion_line = _HierarchyParser(path, lines).parse()
+    parser = _HierarchyParser(path, lines)
+    joints, motion_line = parser.parse()
     n_channels = sum(len(joint.channels) for joint in joints)
     values, frame_time, frame_lines = _parse_motion(path, lines, motion_line, n_channels)
-    positions = _forward_kinematics(joints, values) * length_scale
-    finite = np.isfinite(positions).all(axis=(1, 2))
-    if not finite.all():
-        frame = int(np.argmin(finite))
-        raise MocapParseError(path, int(frame_lines[frame]),
-                              f"non-finite joint position in frame {frame}")
-    return Motion(positions=positions, joint_names=tuple(joint.name for joint in joints),
-                  parents=np.array([joint.parent for joint in joints], dtype=np.int64),
-                  frame_rate=1.0 / frame_time, rest_positions=_rest_positions(joints) * length_scale,
-                  source=str(path), frame_lines=frame_lines)
+    header = tuple(lines[parser.tokens[0][0] - 1 : motion_line - 1])
+    return BvhRig(tuple(joints), header), values, frame_time, frame_lines
+
+
+@dataclass(frozen=True, eq=False)
+class BvhRig:
+    """A BVH hierarchy: its joints, and its ``HIERARCHY`` text to write files of the same rig.
+
+    Attributes
+    ----------
+    joints : tuple
+        Parsed joints in file order (end sites included, without channels).
+    header : tuple of str
+        The file's lines from ``HIERARCHY`` up to, not including, ``MOTION``.
+    """
+
+    joints: tuple
+    header: tuple[str, ...]
+    format = "bvh"
+    suffix = ".bvh"
+    length_scale = 1.0
+
+    def signature(self) -> tuple:
+        """Joint names, parents and channel names of every joint.
+
+        Returns
+        -------
+        tuple
+        """
+        return tuple((joint.name, joint.parent, joint.channels) for joint in self.joints)
+
+    def channel_joints(self) -> tuple[JointChannels, ...]:
+        """The joints with channels, in file order (the first is the topmost).
+
+        Returns
+        -------
+        tuple of JointChannels
+        """
+        found, column = [], 0
+        for joint in self.joints:
+            columns = {channel: column + k for k, channel in enumerate(joint.channels)}
+            column += len(joint.channels)
+            if not joint.channels:
+                continue
+            rotation = [c for c in joint.channels if c.endswith("rotation")]
+            # Listed left to right = applied last to first.
+            found.append(JointChannels(
+                name=joint.name, position=tuple(columns.get(f"{a}position", -1) for a in "XYZ"),
+                rotation=tuple(columns[c] for c in reversed(rotation)),
+                axes="".join(c[0].lower() for c in reversed(rotation)), frame=np.eye(3)))
+        return tuple(found)
+
+    def global_frames(self, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World position and rotation of every joint in every frame.
+
+        Parameters
+        ----------
+        values : ndarray, shape (n_frames, n_channels)
+            Frame values.
+
+        Returns
+        -------
+        positions : ndarray, shape (n_frames, n_joints, 3)
+        rotations : ndarray, shape (n_frames, n_joints, 3, 3)
+            The rotation applied to the joint's children's offsets.
+        """
+        return _forward_kinematics(list(self.joints), values, keep_rotations=True)
+
+    def motion(self, values: np.ndarray, frame_rate: float, source: str = "", *,
+               frame_lines: np.ndarray | None = None, length_scale: float = 1.0) -> Motion:
+        """Joint positions of channel values by BVH forward kinematics.
+
+        Parameters
+        ----------
+        values : ndarray, shape (n_frames, n_channels)
+            Frame values in file order.
+        frame_rate : float
+            Frames per second.
+        source : str, optional
+            File name for messages.
+        frame_lines : ndarray, optional
+            1-based line of each frame, for messages.
+        length_scale : float, optional
+            Multiplier of the positions.
+
+        Returns
+        -------
+        Motion
+
+        Raises
+        ------
+        MocapParseError
+            If a joint position is not finite.
+        """
+        joints = list(self.joints)
+        positions = _forward_kinematics(joints, values) * length_scale
+        finite = np.isfinite(positions).all(axis=(1, 2))
+        if not finite.all():
+            frame = int(np.argmin(finite))
+            line = int(frame_lines[frame]) if frame_lines is not None else 1
+            raise MocapParseError(source or "<motion>", line, f"non-finite joint position in frame {frame}")
+        return Motion(positions=positions, joint_names=tuple(joint.name for joint in joints),
+                      parents=np.array([joint.parent for joint in joints], dtype=np.int64),
+                      frame_rate=float(frame_rate), rest_positions=_rest_positions(joints) * length_scale,
+                      source=source, frame_lines=frame_lines)
+
+    def write(self, path: str | PathLike[str], values: np.ndarray, frame_rate: float) -> None:
+        """Write a BVH file: this hierarchy, then one line per frame.
+
+        Parameters
+        ----------
+        path : str or path-like
+            The file.
+        values : ndarray, shape (n_frames, n_channels)
+            Frame values.
+        frame_rate : float
+            Frames per second (``Frame Time`` is its inverse).
+
+        Returns
+        -------
+        None
+        """
+        lines = [*self.header, "MOTION", f"Frames: {len(values)}", f"Frame Time: {1.0 / frame_rate:.8f}",
+                 *format_values(values)]
+        with open(path, "w", encoding="latin-1", newline="\n") as handle:
+            handle.write("\n".join(lines) + "\n")
 
 
 class _HierarchyParser:
@@ -224,7 +370,7 @@ def _parse_motion(path, lines: list[str], motion_line: int, n_channels: int):
     return values.reshape(n_frames, n_channels), frame_time, frame_lines
 
 
-def _forward_kinematics(joints: list[_Joint], values: np.ndarray) -> np.ndarray:
+def _forward_kinematics(joints: list[_Joint], values: np.ndarray, keep_rotations: bool = False):
     n_frames = values.shape[0]
     positions = np.empty((n_frames, len(joints), 3))
     rotations: dict[int, np.ndarray] = {}
@@ -248,6 +394,8 @@ def _forward_kinematics(joints: list[_Joint], values: np.ndarray) -> np.ndarray:
             positions[:, index] = positions[:, joint.parent] + np.einsum(
                 "nij,nj->ni", parent_rotation, translation)
             rotations[index] = parent_rotation @ local
+    if keep_rotations:
+        return positions, np.stack([rotations[k] for k in range(len(joints))], axis=1)
     return positions
 
 

@@ -21,8 +21,22 @@ def _radians(values: np.ndarray, angle_unit: str) -> np.ndarray:
     return np.deg2rad(values) if angle_unit == "deg" else np.asarray(values, dtype=np.float64)
 
 
-def _axis_frame(angles: np.ndarray, order: str, angle_unit: str) -> np.ndarray:
-    """The constant 3 x 3 matrix ``C`` of an ASF ``axis``/``orientation`` entry."""
+def axis_frame(angles: np.ndarray, order: str, angle_unit: str) -> np.ndarray:
+    """The constant 3 x 3 matrix ``C`` of an ASF ``axis``/``orientation`` entry.
+
+    Parameters
+    ----------
+    angles : ndarray, shape (3,)
+        The entry's angles.
+    order : str
+        Their axis order, e.g. ``"XYZ"``.
+    angle_unit : {"deg", "rad"}
+        The skeleton's angle unit.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+    """
     return euler_rotations(_radians(angles, angle_unit)[None, :], order.lower())[0]
 
 
@@ -108,7 +122,7 @@ def _solve(skeleton: Skeleton, channels: dict[str, np.ndarray], angle_unit: str 
         else:
             rotation_columns.append(column)
             rotation_axes += channel[1].lower()
-    frame = _axis_frame(root.orientation, root.axis, skeleton.units.angle)
+    frame = axis_frame(root.orientation, root.axis, skeleton.units.angle)
     motion = euler_rotations(_radians(root_values[:, rotation_columns], angle_unit), rotation_axes)
     global_rotations = {0: frame @ motion @ frame.T}
 
@@ -116,7 +130,7 @@ def _solve(skeleton: Skeleton, channels: dict[str, np.ndarray], angle_unit: str 
         joint, parent = k + 1, int(skeleton.parents[k + 1])
         rotation = global_rotations[parent]
         if bone.dof:
-            frame = _axis_frame(bone.axis, bone.axis_order, skeleton.units.angle)
+            frame = axis_frame(bone.axis, bone.axis_order, skeleton.units.angle)
             local = euler_rotations(_radians(channels[bone.name], angle_unit),
                                     "".join(d[1] for d in bone.dof))
             rotation = rotation @ (frame @ local @ frame.T)

@@ -8,9 +8,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .amc import read_amc
+from .amc import CMU_FRAME_RATE, read_amc, read_amc_channel_motion
 from .asf import read_asf
-from .bvh import read_bvh
+from .bvh import read_bvh, read_bvh_channels
+from .channels import ChannelMotion
 from .features import geometric_features
 from .frame_rate import resample_motion
 from .motion import Motion
@@ -142,6 +143,33 @@ def read_motion(path: str | PathLike[str], asf: str | PathLike[str] | None = Non
     if path.suffix.lower() == ".bvh":
         return read_bvh(path)
     return read_amc(path, read_asf(asf if asf is not None else find_skeleton(path)))
+
+
+def read_channel_motion(path: str | PathLike[str], asf: str | PathLike[str] | None = None) -> ChannelMotion:
+    """Read an AMC (with its ASF) or BVH file's channel values, to edit and write them back.
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.amc`` or ``.bvh`` file.
+    asf : str or path-like, optional
+        Skeleton for an AMC file; found with :func:`find_skeleton` if omitted.
+
+    Returns
+    -------
+    ChannelMotion
+        At the file's rate (120 for AMC, as :func:`read_motion`).
+
+    Raises
+    ------
+    MocapParseError, FileNotFoundError
+        As :func:`read_motion`.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".bvh":
+        return read_bvh_channels(path)
+    skeleton_file = Path(asf) if asf is not None else find_skeleton(path)
+    return read_amc_channel_motion(path, read_asf(skeleton_file), skeleton_file, CMU_FRAME_RATE)
 
 
 def load_features(path: str | PathLike[str], asf: str | PathLike[str] | None = None, *,
