@@ -85,6 +85,13 @@ class RunsConfig:
 
 
 @dataclass(frozen=True)
+class SpliceConfig:
+    """``[splice]``: how ``wtsj splice`` joins two clips."""
+
+    blend_seconds: float = 0.25  # the seam offset fades out over this long after the cut
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole validated configuration."""
 
@@ -95,6 +102,7 @@ class Config:
     out: Path
     runs: RunsConfig = RunsConfig(600.0, 0.0)
     ingest: IngestConfig = IngestConfig()
+    splice: SpliceConfig = SpliceConfig()
 
 
 _SCHEMA = {
@@ -106,9 +114,11 @@ _SCHEMA = {
     "paths": {"library": (str,), "out": (str,)},
     "spark": {"master": (str,), "partitions": (int,), "conf": (dict,), "ui": (str,)},
     "runs": {"lease_timeout": (int, float), "wait": (int, float)},
+    "splice": {"blend_seconds": (int, float)},
 }
 # Keys a config file may leave out, and their values then (older files predate them).
-_OPTIONAL = {"min_seconds": None, "frame_rate": 120.0, "up": "auto", "joints": {}, "ui": "auto"}
+_OPTIONAL = {"min_seconds": None, "frame_rate": 120.0, "up": "auto", "joints": {}, "ui": "auto",
+             "blend_seconds": 0.25}
 _MAX_GRID_DIMS = 6
 
 
@@ -254,7 +264,11 @@ def _build(flat: dict, path: Path) -> Config:
     for key, value in flat["conf"].items():
         if isinstance(value, dict) or isinstance(value, list):
             raise ConfigError(f"spark.conf.{key} must be a string, number or boolean")
+    blend = flat["blend_seconds"]
+    if not (isinstance(blend, (int, float)) and not isinstance(blend, bool) and 0 <= blend < float("inf")):
+        raise ConfigError(f"splice.blend_seconds must be a number of seconds >= 0, got {blend!r}")
     root = _PATHS_ROOT
+
     def resolve(key: str, value: str) -> Path:
         try:
             folder = local_folder(value)
@@ -270,4 +284,5 @@ def _build(flat: dict, path: Path) -> Config:
         resolve("out", flat["out"]),
         RunsConfig(float(lease_timeout), float(wait)),
         ingest,
+        SpliceConfig(float(blend)),
     )

@@ -4,6 +4,7 @@ a shared file stem, a broken file and an unknown rig, joined by the real Spark j
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -11,10 +12,11 @@ import numpy as np
 import pytest
 
 from jobs.pipeline.run import run_all_pairs
-from jobs.results import read_table
-from wtsj_core.mocap import read_motion, resampled_frame_count
+from jobs.results import library_connections, read_table, resolve_run
+from wtsj_core.mocap import read_bvh, read_motion, resampled_frame_count
 
 from .conftest import SHARED
+from .mocap_helpers import check_against_bvhio
 from .spark_helpers import expected_connections, job_config, job_connections, library_features
 
 BVH = SHARED / "data" / "bvh"
@@ -109,6 +111,47 @@ def test_query_maps_connections_to_the_files_own_frames(mixed, cli):
         assert r["query_start_s"] == pytest.approx(r["query_start"] / 120)
     code, table, _ = cli("query", query, "--out", out, "--seconds")
     assert code == 0 and "query file frames" in table and "s:" in table
+
+
+def test_splice_of_two_bandai_takes_writes_their_rig_at_their_rate(mixed, cli, tmp_path):
+    _, out, ids, _ = mixed
+    conns = library_connections(out, resolve_run(out))
+    files = {seq_id: path for seq_id, path in ids.items() if path.suffix == ".bvh" and "dataset-1" in path.name}
+    # Two different takes (not a file and its retake copy).
+    pairs = sorted({(a, b) for a, b in zip(conns.seq_a, conns.seq_b)
+                    if a in files and b in files and files[a].name != files[b].name})
+    assert pairs, "two Bandai walks of the mixed library should connect"
+    a, b = pairs[0]
+    output = tmp_path / "walks.bvh"
+    code, text, err = cli("splice", a, b, "--out", out, "-o", output, "--blend-seconds", "0.2")
+    assert code == 0, err
+    cut_a, cut_b = map(int, re.search(r"frames 0-(\d+), then .* from frame (\d+) on", text).groups())
+    library_cut = tuple(map(int, re.search(r"cut at library frames (\d+), (\d+)", text).groups()))
+    assert (cut_a, cut_b - 1) == (round(library_cut[0] / 4), round(library_cut[1] / 4))  # 120 -> 30 fps
+    spliced, source_b = read_bvh(output), read_bvh(files[b])
+    assert spliced.frame_rate == pytest.approx(source_b.frame_rate, rel=1e-7) and "blended over 6 frames" in text
+    assert spliced.n_frames == cut_a + 1 + source_b.n_frames - cut_b
+    assert spliced.joint_names == source_b.joint_names
+    check_against_bvhio(output)
+
+
+def test_splice_refuses_other_rigs_and_changed_files(mixed, cli, tmp_path):
+    _, out, ids, _ = mixed
+    walk = next(k for k in sorted(ids) if k.endswith(BANDAI_WALKS[1].removesuffix(".bvh")))
+    code, _, err = cli("splice", "02_01-walk", walk, "--out", out, "-o", tmp_path / "x.amc")
+    assert code == 1 and "A is ASF/AMC and B is BVH" in err and err.count("\n") == 1
+    code, _, err = cli("splice", walk, "neutral_01_000", "--out", out, "-o", tmp_path / "x.bvh")
+    assert code == 1 and "different rigs" in err
+    path = ids[walk]
+    original = path.read_bytes()
+    try:
+        path.write_bytes(original.replace(b"Frames:", b"Frames: ", 1))
+        code, _, err = cli("splice", walk, sorted(k for k in ids if k != walk and "dataset-1" in k)[0],
+                           "--out", out, "-o", tmp_path / "x.bvh")
+        assert code == 1 and "changed since it was joined" in err
+    finally:
+        path.write_bytes(original)
+    assert not list(tmp_path.glob("x.*"))  # nothing written for a refused splice
 
 
 def test_another_library_rate_ingests_everything_again(mixed, spark, tmp_path):

@@ -153,6 +153,8 @@ def test_notebook_is_stored_without_outputs_and_runs_end_to_end(tmp_path, monkey
     assert any("02_02" in t and str(n_01) in t for t in tables)
     images = [o for o in outputs if o.output_type == "display_data" and "image/png" in o.data]
     assert len(images) == 2
+    assert re.search(r"spliced 02_01 frames 0-\d+ with 02_02 from frame \d+ on: \d+ frames, blended over 30", text)
+    assert len([o for o in outputs if o.output_type == "display_data" and "image/gif" in o.data]) == 1
 
 
 def online_take_expectation() -> tuple[int, int]:

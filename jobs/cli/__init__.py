@@ -61,6 +61,10 @@ def build_parser() -> argparse.ArgumentParser:
     from jobs.cli.graph import add_graph_arguments
 
     add_graph_arguments(commands.add_parser("graph", help="export the motion graph (sequences, transition families)"))
+    from jobs.cli.splice import add_splice_arguments
+
+    add_splice_arguments(commands.add_parser(
+        "splice", help="write a motion that plays A, then continues with B where they connect (BVH or AMC)"))
     return parser
 
 
@@ -100,7 +104,7 @@ def _run_join(args, config) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Run the ``wtsj`` command; returns the process exit status."""
     args = build_parser().parse_args(argv)
-    if args.command in ("query", "plot", "runs", "graph"):
+    if args.command in ("query", "plot", "runs", "graph", "splice"):
         return args.handler(args)
     if args.command in ("all-pairs", "demo"):
         from jobs.all_pairs import run_from_args

@@ -1,0 +1,352 @@
+"""Turning a stored connection into motion: ``wtsj splice A B`` writes A, then B from the cut.
+
+The connection is one of the pair's maximal connections in a results folder (by number, by
+transition family, or by default the representative of the highest-scoring family). Its cut is
+:func:`wtsj_core.best_cut` on :func:`wtsj_core.best_path` through the stored library-rate
+features; it is mapped to each file's own frames, and :func:`wtsj_core.mocap.splice` joins the
+two source files there. The output is a file of the sources' rig (BVH, or AMC for A's ASF).
+"""
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from jobs.results import QueryError, check_sequence_id, library_ids, load_features, read_table, resolve_run, \
+    sequence_rows, source_of
+from wtsj_core import best_cut, best_path
+from wtsj_core.mocap import ChannelMotion, check_same_rig, detect_up_axis, read_channel_motion, source_frames, splice
+from wtsj_core.mocap.body import body_point_indices
+
+_SHA_CHUNK = 1 << 20
+
+
+@dataclass(frozen=True)
+class SplicePlan:
+    """Which connection is spliced and where the cut is, in library and file frames.
+
+    Attributes
+    ----------
+    a, b : str
+        The sequences: A plays first.
+    number : int
+        The connection's number among the pair's connections (``wtsj splice --list``).
+    family : int
+        Its transition family.
+    connection : tuple of int
+        ``(a_start, a_end, b_start, b_end)`` at the library rate.
+    cut : tuple of int
+        ``(a, b)`` matched frames at the library rate (:func:`wtsj_core.best_cut`).
+    file_cut : tuple of int
+        The same frames in the source files' own frame numbers.
+    sources : tuple of Path
+        The two source files.
+    """
+
+    a: str
+    b: str
+    number: int
+    family: int
+    connection: tuple
+    cut: tuple
+    file_cut: tuple
+    sources: tuple
+
+
+@dataclass(frozen=True)
+class SpliceResult:
+    """What ``wtsj splice`` wrote.
+
+    Attributes
+    ----------
+    plan : SplicePlan
+    output : Path
+        The motion file.
+    frames : int
+        Its frame count: ``file_cut[0] + 1 + (frames of B - file_cut[1] - 1)``.
+    frame_rate : float
+        Its frames per second (the sources').
+    blend_frames : int
+        Frames after the cut the seam offset fades over.
+    skeleton : Path or None
+        The ASF the AMC output is for (None for BVH).
+    motion : ChannelMotion
+        The spliced motion.
+    up : {"y", "z"}
+        The files' up axis.
+    """
+
+    plan: SplicePlan
+    output: Path
+    frames: int
+    frame_rate: float
+    blend_frames: int
+    skeleton: Path | None
+    motion: ChannelMotion
+    up: str = "y"
+
+
+def pair_rows(out, a: str, b: str, params) -> pd.DataFrame:
+    """The pair's connections as ``wtsj splice --list`` numbers them (rows = A).
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+    a, b : str
+        Two different library sequences.
+    params : RunParams
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``number, family, representative, a_start, a_end, b_start, b_end, score, time_scale``,
+        sorted by the A interval, then the B interval; ``number`` is the row position.
+    """
+    rows = sequence_rows(out, a, params)
+    rows = rows[rows.seq == b].reset_index(drop=True)
+    return pd.DataFrame({
+        "number": np.arange(len(rows), dtype=np.int64), "family": rows.family.astype(np.int64),
+        "representative": rows.representative.astype(bool),
+        "a_start": rows.query_start, "a_end": rows.query_end, "b_start": rows.seq_start, "b_end": rows.seq_end,
+        "score": rows.score, "time_scale": rows.time_scale})
+
+
+def choose_connection(rows: pd.DataFrame, a: str, b: str, family: int | None, number: int | None) -> pd.Series:
+    """The connection to splice: by number, by family (its representative), or the best family's.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        :func:`pair_rows`.
+    a, b : str
+        The sequences (for messages).
+    family, number : int or None
+        At most one of them; neither picks the representative of the highest-scoring family.
+
+    Returns
+    -------
+    pandas.Series
+        One row of ``rows``.
+
+    Raises
+    ------
+    QueryError
+        No connection, or no such number or family.
+    """
+    if not len(rows):
+        raise QueryError(f"{a} and {b} have no connection to splice")
+    if number is not None:
+        if not 0 <= number < len(rows):
+            raise QueryError(f"{a} x {b} has connections 0 to {len(rows) - 1}, not {number}")
+        return rows.iloc[number]
+    representatives = rows[rows.representative]
+    if family is not None:
+        chosen = representatives[representatives.family == family]
+        if not len(chosen):
+            raise QueryError(f"{a} x {b} has families 0 to {int(rows.family.max())}, not {family}")
+        return chosen.iloc[0]
+    return representatives.sort_values(["score", "number"], ascending=[False, True], kind="stable").iloc[0]
+
+
+def _source_file(out, seq_id: str, params) -> Path:
+    version = params.library[seq_id]
+    rows = read_table(out, "sequences", columns=["seq_id", "version", "source", "sha256", "run_id"],
+                      filters=[("seq_id", "=", seq_id), ("version", "=", int(version))])
+    rows = rows[rows.run_id.isin(params.state.done_runs)]
+    if not len(rows):
+        raise QueryError(f"sequence {seq_id!r} has no source file on record")
+    source, sha = Path(rows.source.iloc[0]), rows.sha256.iloc[0]
+    if not source.is_file():
+        raise QueryError(f"{seq_id}: its file {source} is gone; run `wtsj all-pairs` again")
+    if sha is not None and _sha256(source) != sha:
+        raise QueryError(f"{seq_id}: {source} changed since it was joined; run `wtsj all-pairs` again")
+    return source
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for chunk in iter(lambda: handle.read(_SHA_CHUNK), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def plan_splice(out, a: str, b: str, params, *, family: int | None = None,
+                number: int | None = None) -> SplicePlan:
+    """Pick the connection of ``a`` x ``b`` and find its cut.
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+    a, b : str
+        Two different library sequences; ``a`` plays first.
+    params : RunParams
+        The parameter set (:func:`jobs.results.resolve_run`).
+    family, number : int, optional
+        As for :func:`choose_connection`.
+
+    Returns
+    -------
+    SplicePlan
+
+    Raises
+    ------
+    QueryError
+        Unknown sequences, no connection, or a source file missing or changed.
+    """
+    if a == b:
+        raise QueryError(f"splice needs two different sequences, got {a!r} twice")
+    if family is not None and number is not None:
+        raise QueryError("give a family or a connection number, not both")
+    library = library_ids(out, params)
+    for seq_id in (a, b):
+        check_sequence_id(out, seq_id, params, library)
+    sources = (_source_file(out, a, params), _source_file(out, b, params))
+    row = choose_connection(pair_rows(out, a, b, params), a, b, family, number)
+    connection = tuple(int(row[c]) for c in ("a_start", "a_end", "b_start", "b_end"))
+    features = load_features(out, [a, b], versions=params.library, runs=params.state.done_runs)
+    path, _ = best_path(features[a], features[b], connection, params.eps)
+    cut = best_cut(features[a], features[b], path)
+    file_cut = []
+    for seq_id, frame in zip((a, b), cut):
+        rate, count = source_of(params.state.current, seq_id, params.frame_rate)
+        file_cut.append(int(source_frames(frame, rate, params.frame_rate, None if count != count else count)))
+    return SplicePlan(a, b, int(row.number), int(row.family), connection, tuple(cut), tuple(file_cut), sources)
+
+
+def default_output(a: str, b: str, suffix: str) -> Path:
+    """``A_to_B`` plus the suffix; characters other than letters, digits, ``-`` and ``_`` become ``_``.
+
+    Parameters
+    ----------
+    a, b : str
+        Sequence ids.
+    suffix : str
+        ``".bvh"`` or ``".amc"``.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    safe = lambda text: re.sub(r"[^A-Za-z0-9_-]", "_", text)  # noqa: E731
+    return Path(f"{safe(a)}_to_{safe(b)}{suffix}")
+
+
+def blend_frame_count(blend_seconds: float, frame_rate: float) -> int:
+    """Frames of a blend of ``blend_seconds`` at ``frame_rate`` (rounded).
+
+    Parameters
+    ----------
+    blend_seconds : float
+        Seconds, >= 0.
+    frame_rate : float
+        Frames per second.
+
+    Returns
+    -------
+    int
+    """
+    return int(round(blend_seconds * frame_rate))
+
+
+def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, number: int | None = None,
+                     blend_frames: int | None = None, blend_seconds: float = 0.25, joint_map=None,
+                     up: str = "auto", eps=None, l=None, delta=None) -> SpliceResult:
+    """Write the motion that plays ``a`` up to the cut and continues with ``b``.
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+    a, b : str
+        Library sequences of one rig; ``a`` plays first.
+    output : str or Path or None
+        The file to write: ``.bvh`` for BVH sources, ``.amc`` for ASF/AMC sources; None writes
+        :func:`default_output` in the working folder.
+    family, number : int, optional
+        Which connection (:func:`choose_connection`).
+    blend_frames : int, optional
+        Frames to blend over; default ``blend_seconds`` at the sources' rate.
+    blend_seconds : float, optional
+        The blend's length when ``blend_frames`` is not given.
+    joint_map : mapping, optional
+        Body point -> joint name, for rigs the tables do not know (as on ingest).
+    up : {"auto", "y", "z"}, optional
+        The files' up axis (as on ingest).
+    eps, l, delta : optional
+        Parameter set.
+
+    Returns
+    -------
+    SpliceResult
+
+    Raises
+    ------
+    QueryError
+        As :func:`plan_splice`, or an output suffix that does not match the sources.
+    SpliceError
+        Sequences of different rigs or frame rates (one line).
+    MocapParseError
+        A source file that no longer parses.
+    """
+    params = resolve_run(out, eps, l, delta)
+    for seq_id in (a, b):
+        check_sequence_id(out, seq_id, params)
+    motion_a, motion_b = (read_channel_motion(_source_file(out, seq_id, params)) for seq_id in (a, b))
+    check_same_rig(motion_a, motion_b)  # before looking for a connection: the plainer reason
+    plan = plan_splice(out, a, b, params, family=family, number=number)
+    rig = motion_a.rig
+    output = default_output(a, b, rig.suffix) if output is None else Path(output)
+    if output.suffix.lower() != rig.suffix:
+        kind = "BVH" if rig.format == "bvh" else "ASF/AMC"
+        raise QueryError(f"{a} is {kind}: the output must be a {rig.suffix} file, not {output.name}")
+    positions = motion_a.positions()
+    anchors = body_point_indices(positions, joint_map)
+    axis = detect_up_axis(positions.positions, anchors["root"], anchors["head"]) if up == "auto" else up
+    if blend_frames is None:
+        blend_frames = blend_frame_count(blend_seconds, motion_a.frame_rate)
+    spliced = splice(motion_a, motion_b, plan.file_cut[0], plan.file_cut[1], anchors=anchors,
+                     up="xyz".index(axis), blend_frames=blend_frames)
+    write_atomically(spliced, output)
+    skeleton = Path(rig.asf) if rig.format == "amc" and rig.asf else None
+    return SpliceResult(plan, output, spliced.n_frames, spliced.frame_rate,
+                        min(blend_frames, motion_b.n_frames - plan.file_cut[1] - 1), skeleton, spliced, axis)
+
+
+def write_atomically(motion: ChannelMotion, output: Path) -> None:
+    """Write a motion file under a temporary name in its folder, then rename it into place.
+
+    A reader (or another splice writing the same name) never sees half a file.
+
+    Parameters
+    ----------
+    motion : ChannelMotion
+        The motion.
+    output : Path
+        The file.
+
+    Returns
+    -------
+    None
+    """
+    output.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(prefix=f".{output.name}.", suffix=".tmp", dir=output.parent)
+    os.close(handle)
+    try:
+        motion.write(temporary)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)  # as a plain open() would create it
+        os.replace(temporary, output)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
