@@ -162,7 +162,7 @@ def test_a_splice_plays_a_then_b_moved_rigidly_onto_a(name, cuts):
     A, B, out, anchors = spliced(a, b, (p, q), blend)
     assert out.n_frames == p + 1 + (B.n_frames - q - 1)
     np.testing.assert_array_equal(out.values[: p + 1], A.values[: p + 1])
-    pos, pos_b = out.positions(), B.positions()
+    pos, pos_b = out.positions(), A.with_values(B.values).positions()  # B played on A's skeleton
     joints = branch(pos.parents, anchors["root"])
     after = np.arange(p + 1 + blend, out.n_frames)  # past the blend: B itself, moved
     source = after - p + q
@@ -267,3 +267,26 @@ def test_bad_cuts_and_blends_are_refused():
     assert "outside the recordings" in _refusal(bandai, other, cut=(10_000, 0))
     assert "outside the recordings" in _refusal(bandai, other, cut=(0, -1))
     assert "blend frames" in _refusal(bandai, other, blend_frames=-1)
+
+
+def test_a_still_ground_root_stays_put_and_a_moving_one_carries_the_move(cuts):
+    # walk_sad: joint_Root stays at the origin in both takes, so it stays there in the splice.
+    a, b, _ = PAIRS["bandai-bvh-30fps"]
+    _, _, out, _ = spliced(a, b, cuts["bandai-bvh-30fps"], 8)
+    motion = out.positions()
+    root = motion.joint_index("joint_Root")
+    assert np.abs(motion.positions[:, root]).max() == 0.0
+    # walk_normal_002 has root motion baked into joint_Root: it carries the move, every joint follows.
+    a, b = BANDAI / "dataset-1_walk_masculinity_002.bvh", BANDAI / "dataset-1_walk_normal_002.bvh"
+    A, B = read_channel_motion(a), read_channel_motion(b)
+    on_a = A.with_values(B.values).positions()  # the output plays B's values on A's skeleton
+    root = on_a.joint_index("joint_Root")
+    assert np.ptp(on_a.positions[:, root], axis=0).max() > 1.0
+    p, q = core_cut(a, b, 15)
+    _, _, out, _ = spliced(a, b, (p, q), 8)
+    after = np.arange(p + 1 + 8, out.n_frames)
+    if len(after) >= 2:
+        X = on_a.positions[after - p + q].reshape(-1, 3)
+        _, _, residual = rigid_fit(X, out.positions().positions[after].reshape(-1, 3))
+        assert residual <= 1e-5 * float(np.ptp(X, axis=0).max())
+    assert out.n_frames == p + B.n_frames - q

@@ -7,8 +7,9 @@ the seam invisible:
 1. **Root alignment.** B is moved by one rigid motion, a turn about the up axis and a shift
    along the floor, that puts B's pelvis at ``cut_b`` where A's pelvis is at ``cut_a``
    (floor position only: B keeps its own height) and turns B's hips to A's heading (the floor
-   direction of the left hip seen from the right hip). It is applied to B's topmost channel
-   joint, so every joint below it follows.
+   direction of the left hip seen from the right hip). It is applied at B's pelvis joint, so
+   every joint below it follows and a still ground root above it stays put (if that root
+   moves, the move is applied to it instead).
 2. **Offset blending.** At the seam, every channel group of aligned B differs from A a little.
    That difference is added to B's next ``blend_frames`` frames with a weight falling from 1
    to 0 along a smoothstep. Rotations of three angles blend as unit quaternions
@@ -18,7 +19,8 @@ the seam invisible:
    the very end of A works too.
 
 Both recordings must share a rig (:func:`check_same_rig`): the same joints, parents and
-channels, and the same frame rate. The result uses A's rig (BVH hierarchy or ASF skeleton).
+channels, and the same frame rate. The result uses A's rig (BVH hierarchy or ASF skeleton):
+B's channel values are played on A's bone lengths, and aligned as they look there.
 """
 from __future__ import annotations
 
@@ -158,7 +160,8 @@ def splice(a: ChannelMotion, b: ChannelMotion, cut_a: int, cut_b: int, *, anchor
         raise SpliceError(f"blend frames must be >= 0, got {blend_frames}")
     if up not in (0, 1, 2):
         raise SpliceError(f"up axis must be 0, 1 or 2, got {up!r}")
-    aligned = align_root(a, b, cut_a, cut_b, anchors=anchors, up=up)
+    # B is played on A's skeleton (bone lengths may differ between actors): measure it there.
+    aligned = align_root(a, a.with_values(b.values, b.source), cut_a, cut_b, anchors=anchors, up=up)
     tail = aligned[cut_b:].copy()
     weights = smoothstep_weights(min(blend_frames, len(tail) - 1))
     blend_offsets(a.joints, a.values[cut_a], tail, weights)
@@ -170,7 +173,8 @@ def align_root(a: ChannelMotion, b: ChannelMotion, cut_a: int, cut_b: int, *, an
     """B's values moved by the turn and floor shift that put its body at ``cut_b`` onto A's at ``cut_a``.
 
     The move is applied to the pelvis joint (``anchors["root"]``), so the joints below it
-    follow and the joints above it (a static ground root, as some game rigs have) stay put.
+    follow and the joints above it (a static ground root, as some game rigs have) stay put;
+    when a joint above the pelvis moves too, the nearest such ancestor carries the move.
 
     Parameters
     ----------
@@ -185,23 +189,18 @@ def align_root(a: ChannelMotion, b: ChannelMotion, cut_a: int, cut_b: int, *, an
     Raises
     ------
     SpliceError
-        If the pelvis joint lacks three translation and three rotation channels, or a joint
-        outside the pelvis's branch moves.
+        If neither the pelvis nor an ancestor of it has three translation and three rotation
+        channels and every moving joint below it.
     """
     motion_b = b.positions()
-    pelvis = anchors["root"]
-    name = motion_b.joint_names[pelvis]
-    joint = next((j for j in b.joints if j.name == name), None)
-    if joint is None or -1 in joint.position or len(joint.rotation) != 3:
-        raise SpliceError(f"the pelvis joint {name!r} needs 3 translation and 3 rotation channels to align the clips")
-    _check_branch(b, motion_b, pelvis)
+    joint, carrier = _carrier(b, motion_b, anchors["root"])
     angle_a, floor_a = heading_and_floor(a.positions().positions, cut_a, anchors, up)
     angle_b, floor_b = heading_and_floor(motion_b.positions, cut_b, anchors, up)
     turn = rotations_about(up, [angle_a - angle_b])[0]
     shift = floor_a - turn @ floor_b
     scale = b.rig.length_scale
     positions, rotations = b.rig.global_frames(b.values)
-    parent = int(motion_b.parents[pelvis])
+    parent = int(motion_b.parents[carrier])
     base = positions[:, parent] if parent >= 0 else np.zeros((b.n_frames, 3))
     frame = rotations[:, parent] if parent >= 0 else np.broadcast_to(np.eye(3), (b.n_frames, 3, 3))
     values = b.values.copy()
@@ -217,25 +216,29 @@ def align_root(a: ChannelMotion, b: ChannelMotion, cut_a: int, cut_b: int, *, an
     return values
 
 
-def _check_branch(b: ChannelMotion, motion, pelvis: int) -> None:
-    # Joints outside the pelvis's subtree would not follow the move: only its ancestors may
-    # carry channels, and those must be still (a ground root).
-    ancestors, k = set(), int(motion.parents[pelvis])
-    while k >= 0:
-        ancestors.add(k)
-        k = int(motion.parents[k])
-    inside = {pelvis}
-    for j in range(len(motion.joint_names)):  # parents come before children in both rigs
-        if int(motion.parents[j]) in inside:
-            inside.add(j)
+def _carrier(b: ChannelMotion, motion, pelvis: int) -> tuple[JointChannels, int]:
+    """The joint that carries the move: the pelvis, or the nearest ancestor whose branch holds every moving joint.
+
+    A static ground root above the pelvis stays put; a ground root that moves (root motion
+    baked into it) carries the move itself, so the whole body follows.
+    """
     index = {name: j for j, name in enumerate(motion.joint_names)}
-    for joint in b.joints:
-        j = index.get(joint.name)
-        if j is None or j in inside:
-            continue
-        columns = [c for c in (*joint.position, *joint.rotation) if c >= 0]
-        if j not in ancestors or np.ptp(b.values[:, columns], axis=0).max(initial=0.0) > 1e-9:
-            raise SpliceError(f"joint {joint.name!r} moves outside the pelvis's branch: the clips cannot be aligned")
+    channels = {index[j.name]: j for j in b.joints if j.name in index}
+    moving = {k for k, j in channels.items()
+              if np.ptp(b.values[:, [c for c in (*j.position, *j.rotation) if c >= 0]], axis=0).max(initial=0.0) > 1e-9}
+    candidate = pelvis
+    while candidate >= 0:
+        joint = channels.get(candidate)
+        branch = {candidate}
+        for k in range(len(motion.joint_names)):  # parents come before children in both rigs
+            if int(motion.parents[k]) in branch:
+                branch.add(k)
+        if joint is not None and moving <= branch and -1 not in joint.position and len(joint.rotation) == 3:
+            return joint, candidate
+        candidate = int(motion.parents[candidate])
+    name = motion.joint_names[pelvis]
+    raise SpliceError(f"no joint at or above the pelvis {name!r} has 3 translation and 3 rotation channels and "
+                      "carries every moving joint: the clips cannot be aligned")
 
 
 def blend_offsets(joints: tuple[JointChannels, ...], seam: np.ndarray, tail: np.ndarray, weights: np.ndarray) -> None:
