@@ -4,14 +4,20 @@ from __future__ import annotations
 import json
 
 import networkx as nx
+import pytest
 
 from jobs.results import library_connections, resolve_run
+from wtsj_core import best_cut, best_path
+
+from .mocap_helpers import SAMPLE
+from .spark_helpers import library_features
 
 
 def test_graphml_and_json_load_with_networkx_and_match_the_families(sample_results, tmp_path, cli):
     conns = library_connections(sample_results, resolve_run(sample_results))
     families = conns.groupby(["seq_a", "seq_b", "family"]).size()
     reps = conns[conns.representative.astype(bool)].set_index(["seq_a", "seq_b", "family"])
+    features = library_features(SAMPLE)
     for name in ("g.graphml", "g.json"):
         target = tmp_path / name
         code, out, err = cli("graph", "--out", sample_results, "-o", target)
@@ -30,6 +36,12 @@ def test_graphml_and_json_load_with_networkx_and_match_the_families(sample_resul
             assert (data["a_start"], data["a_end"], data["b_start"], data["b_end"], data["score"]) == (
                 rep.a_start, rep.a_end, rep.b_start, rep.b_end, rep.score)
             assert data["connections"] == families[(a, b, int(data["family"]))]
+            # The transition point: the best cut of the representative's best path, by the core.
+            P, Q = features[a], features[b]
+            path, cost = best_path(P, Q, (rep.a_start, rep.a_end, rep.b_start, rep.b_end), 0.25)
+            assert (data["a_cut"], data["b_cut"]) == best_cut(P, Q, path)
+            assert rep.a_start <= data["a_cut"] <= rep.a_end and rep.b_start <= data["b_cut"] <= rep.b_end
+            assert data["mean_distance"] == pytest.approx(cost / len(path), rel=1e-12)
 
 
 def test_graph_errors_are_one_line(sample_results, tmp_path, cli):

@@ -1,8 +1,8 @@
 """The motion graph of a results folder: sequences as nodes, transition families as edges.
 
 Each edge is one family's representative connection (see ``docs/transitions.md``) between two
-sequences, with its frame intervals, score and time scale, so a motion-synthesis tool can walk
-from clip to clip. Written as GraphML or as node-link JSON (the format of networkx's
+sequences, with its frame intervals, score, time scale and cut (the frame pair where a splice
+switches clips), so a motion-synthesis tool can walk from clip to clip. Written as GraphML or as node-link JSON (the format of networkx's
 ``node_link_graph``: ``{"directed", "multigraph", "graph", "nodes", "edges"}``); both load with
 networkx as an undirected multigraph (two sequences may share several families).
 """
@@ -12,11 +12,13 @@ import json
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from jobs.results import library_connections, read_table, resolve_run, source_of
+from jobs.results import library_connections, load_features, read_table, resolve_run, source_of
+from wtsj_core import best_cut, best_path
 
 FORMATS = (".graphml", ".json")
 _EDGE_FIELDS = (("family", "int"), ("a_start", "int"), ("a_end", "int"), ("b_start", "int"), ("b_end", "int"),
-                ("score", "int"), ("time_scale", "double"), ("connections", "int"))
+                ("score", "int"), ("time_scale", "double"), ("connections", "int"), ("a_cut", "int"),
+                ("b_cut", "int"), ("mean_distance", "double"))
 _NODE_FIELDS = (("frames", "int"), ("source_frame_rate", "double"), ("source_frames", "int"))
 
 
@@ -35,7 +37,9 @@ def motion_graph(out, eps=None, l=None, delta=None) -> dict:
     dict
         Node-link data: ``nodes`` (``id`` = sequence, frames at the library rate, source frame
         rate and frame count) and ``edges`` (``source`` = seq_a, ``target`` = seq_b, ``key``,
-        the family's representative intervals, score, time scale, and the family's size).
+        the family's representative intervals, score, time scale, the family's size, and the
+        transition point: ``a_cut``, ``b_cut`` from :func:`wtsj_core.best_cut` on its best path,
+        with that path's ``mean_distance`` per frame pair; all frames at the library rate).
     """
     params = resolve_run(out, eps, l, delta)
     conns = library_connections(out, params)
@@ -50,12 +54,19 @@ def motion_graph(out, eps=None, l=None, delta=None) -> dict:
     for node in nodes:
         node["frames"] = n_frames.get((node["id"], params.library[node["id"]]))
     sizes = conns.groupby(["seq_a", "seq_b", "family"]).size()
+    representatives = conns[conns.representative.astype(bool)].sort_values(["seq_a", "seq_b", "family"])
+    features = load_features(out, sorted(set(representatives.seq_a) | set(representatives.seq_b)),
+                             versions=params.library, runs=params.state.done_runs)
     edges = []
-    for r in conns[conns.representative.astype(bool)].sort_values(["seq_a", "seq_b", "family"]).itertuples():
+    for r in representatives.itertuples():
+        interval = (int(r.a_start), int(r.a_end), int(r.b_start), int(r.b_end))
+        path, cost = best_path(features[r.seq_a], features[r.seq_b], interval, params.eps)
+        a_cut, b_cut = best_cut(features[r.seq_a], features[r.seq_b], path)
         edges.append({"source": r.seq_a, "target": r.seq_b, "key": int(r.family), "family": int(r.family),
-                      "a_start": int(r.a_start), "a_end": int(r.a_end), "b_start": int(r.b_start),
-                      "b_end": int(r.b_end), "score": int(r.score), "time_scale": float(r.time_scale),
-                      "connections": int(sizes[(r.seq_a, r.seq_b, r.family)])})
+                      "a_start": interval[0], "a_end": interval[1], "b_start": interval[2], "b_end": interval[3],
+                      "score": int(r.score), "time_scale": float(r.time_scale),
+                      "connections": int(sizes[(r.seq_a, r.seq_b, r.family)]),
+                      "a_cut": a_cut, "b_cut": b_cut, "mean_distance": cost / len(path)})
     graph = {"eps": params.eps, "l": params.l, "delta": params.delta, "frame_rate": params.frame_rate,
              "run": params.run_id}
     return {"directed": False, "multigraph": True, "graph": graph, "nodes": nodes, "edges": edges}
