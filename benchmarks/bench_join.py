@@ -27,7 +27,6 @@ import argparse
 import gc
 import json
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -37,8 +36,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
-
-import numba  # noqa: E402
 
 from benchmarks.common import bare_full_matrix, bare_gemm, machine_info, print_machine, table  # noqa: E402
 
