@@ -10,6 +10,8 @@ Usage::
 """
 from __future__ import annotations
 
+from collections import Counter
+
 from matplotlib.figure import Figure
 
 from benchmarks.paper.context import Context, script_main
@@ -26,6 +28,16 @@ def run(context: Context) -> list:
               f"pairs connectable ({100 * r['probability']:.2f} %), {r['per_query']:.1f} per query, "
               f"{r['seconds']:.1f} s")
     written = [context.write_csv("fig13_14_connectable.csv", COLUMNS, [[r[c] for c in COLUMNS] for r in rows])]
+    # Which libraries the pairs come from, at the defaults: a library of many takes of few
+    # contents (Bandai) connects more often than a varied one (CMU).
+    kind = lambda pair: " x ".join(sorted(context.library.source[s] for s in pair))  # noqa: E731
+    found = Counter(kind(pair) for pair in context.cache.get("connectable_pairs", []))
+    drawn = Counter(kind(pair) for pair in context.pairs)
+    breakdown = [[k, drawn[k], found[k], found[k] / drawn[k]] for k in sorted(drawn)]
+    for k, n, c, p in breakdown:
+        print(f"  at eps 0.25, l 60: {k}: {c} of {n} pairs connectable ({100 * p:.2f} %)")
+    written.append(context.write_csv("fig13_14_by_library.csv", ["libraries", "pairs", "connectable", "probability"],
+                                     breakdown))
     for axis, number, label in (("eps", 13, "epsilon (l = 60)"), ("l", 14, "l (epsilon = 0.25)")):
         points = [r for r in rows if r["axis"] == axis]
         fig = Figure(figsize=(4.5, 3.2))

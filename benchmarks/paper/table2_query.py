@@ -1,8 +1,9 @@
 """Table II: the connectable sequences of one query, with every maximal connection and time scale.
 
 The paper's query, CMU 64_01 (a golf swing), is not in the shared data. The query here is
-``--query ID`` or, by default, the CMU sequence (else any sequence) with the most connectable
-partners among the random pairs at eps 0.25, l 60 (ties: the first in sorted order). It is joined
+``--query ID`` or, by default, the CMU trial (the paper's database) with the most connectable
+sequences in the library at eps 0.25, l 60 (ties: the first in sorted order; without CMU
+trials, the sequence with the most connectable partners among the random pairs). It is joined
 with every other sequence of the library; the table lists each maximal connection as the paper
 does: the subsequence in the query Q, the one in the other sequence P, P, and the time scale
 ``|Q interval| / |P interval|``. Paper: 9 connectable swing sequences, 19 connections, time
@@ -27,25 +28,10 @@ from wtsj_core import join_sequences
 SHOWN = 24
 
 
-def pick_query(context: Context) -> str:
-    """The default query (module docstring)."""
-    if context.cache.get("query"):
-        return context.cache["query"]
-    connectivity(context)
-    partners = Counter(s for pair in context.cache.get("connectable_pairs", []) for s in pair)
-    if not partners:
-        return context.library.ids[0]
-    cmu = {s: n for s, n in partners.items() if context.library.source[s] == "cmu"}
-    pool = cmu or dict(partners)
-    return min(pool, key=lambda s: (-pool[s], s))
-
-
-def run(context: Context) -> list:
-    """Answer the query against the whole library, write the table PNG and CSV; returns the paths."""
-    query = pick_query(context)
+def _answer(context: Context, query: str) -> list[tuple]:
+    """Every maximal connection of ``query`` (as Q) with the other sequences (as P)."""
     summaries = context.summaries(DELTA)
     Q = context.library.features[query]
-    started = time.perf_counter()
     rows = []
     for other in context.library.ids:
         if other == query:
@@ -54,6 +40,28 @@ def run(context: Context) -> list:
                                   summaries=(summaries[other], summaries[query]))
         for p0, p1, q0, q1 in found.tolist():
             rows.append((f"[{q0}:{q1}]", f"[{p0}:{p1}]", other, (q1 - q0 + 1) / (p1 - p0 + 1), q0, p0))
+    return rows
+
+
+def pick_query(context: Context) -> str:
+    """The default query (module docstring)."""
+    if context.cache.get("query"):
+        return context.cache["query"]
+    cmu = [s for s in context.library.ids if context.library.source[s] == "cmu"]
+    if cmu:
+        counts = {s: len({r[2] for r in _answer(context, s)}) for s in cmu}
+        return min(cmu, key=lambda s: (-counts[s], s))
+    connectivity(context)
+    partners = Counter(s for pair in context.cache.get("connectable_pairs", []) for s in pair)
+    return min(partners, key=lambda s: (-partners[s], s)) if partners else context.library.ids[0]
+
+
+def run(context: Context) -> list:
+    """Answer the query against the whole library, write the table PNG and CSV; returns the paths."""
+    query = pick_query(context)
+    Q = context.library.features[query]
+    started = time.perf_counter()
+    rows = _answer(context, query)
     seconds = time.perf_counter() - started
     rows.sort(key=lambda r: (r[2], r[4], r[5]))
     sequences = sorted({r[2] for r in rows})
