@@ -21,11 +21,11 @@ def run(context: Context) -> list:
     rows = [r for r in costs(context) if r["variant"] in (PAIR, BLOCK)]
     for r in rows:
         print(f"  {r['axis']} = {r['value']:g}, {r['variant'].split(',')[0]}: matrix {r['matrix_ms']:.3f} ms, "
-              f"join {r['total_ms']:.3f} ms ({100 * r['matrix_ms'] / r['total_ms']:.0f} % matrix), "
+              f"join {r['join_ms']:.3f} ms ({100 * r['matrix_ms'] / r['join_ms']:.0f} % matrix), "
               f"{100 * r['distance_fraction']:.1f} % of distances computed")
     written = [context.write_csv("fig16_17_matrix.csv", COST_COLUMNS, cost_rows(rows, COST_COLUMNS))]
-    series = [("pair-wise matrix", PAIR, "matrix_ms", "s--"), ("pair-wise join", PAIR, "total_ms", "s-"),
-              ("block-wise matrix", BLOCK, "matrix_ms", "o--"), ("block-wise join", BLOCK, "total_ms", "o-")]
+    series = [("pair-wise matrix", PAIR, "matrix_ms", "s--"), ("pair-wise join", PAIR, "join_ms", "s-"),
+              ("block-wise matrix", BLOCK, "matrix_ms", "o--"), ("block-wise join", BLOCK, "join_ms", "o-")]
     for axis, number in (("eps", 16), ("l", 17)):
         fig = cost_figure(rows, axis, series, f"Fig. {number}: {len(context.cost_pairs)} random pairs")
         written.append(context.save(fig, f"fig{number}_matrix_over_{axis}.png"))

@@ -22,11 +22,11 @@ def run(context: Context) -> list:
     by_point = {(r["axis"], r["value"], r["variant"]): r for r in rows}
     for axis, value in sorted({(r["axis"], r["value"]) for r in rows}):
         a, b = by_point[(axis, value, WITH)], by_point[(axis, value, WITHOUT)]
-        print(f"  {axis} = {value:g}: with filter {a['total_ms']:.3f} ms (filter {a['filter_ms']:.3f}, refine "
-              f"{a['refine_ms']:.3f}), without {b['total_ms']:.3f} ms (refine {b['refine_ms']:.3f}): "
-              f"{b['total_ms'] / a['total_ms']:.2f}x")
+        print(f"  {axis} = {value:g}: with filter {a['join_ms']:.3f} ms (filter {a['filter_ms']:.3f}, refine "
+              f"{a['refine_ms']:.3f}), without {b['join_ms']:.3f} ms (refine {b['refine_ms']:.3f}): "
+              f"{b['join_ms'] / a['join_ms']:.2f}x")
     written = [context.write_csv("fig19_20_filtering.csv", COST_COLUMNS, cost_rows(rows, COST_COLUMNS))]
-    series = [("with filtering", WITH, "total_ms", "o-"), ("without filtering", WITHOUT, "total_ms", "s-"),
+    series = [("with filtering", WITH, "join_ms", "o-"), ("without filtering", WITHOUT, "join_ms", "s-"),
               ("with: refinement only", WITH, "refine_ms", "o:")]
     for axis, number in (("eps", 19), ("l", 20)):
         fig = cost_figure(rows, axis, series, f"Fig. {number}: {len(context.cost_pairs)} random pairs")

@@ -41,5 +41,6 @@ def cost_rows(rows, columns):
     return [[r[c] for c in columns] for r in rows]
 
 
-COST_COLUMNS = ["axis", "value", "eps", "l", "variant", "pairs", "matrix_ms", "filter_ms", "refine_ms", "total_ms",
+COST_COLUMNS = ["axis", "value", "eps", "l", "variant", "pairs", "matrix_ms", "filter_ms", "refine_ms", "join_ms",
+                "total_ms",
                 "median_total_ms", "distance_fraction"]

@@ -78,32 +78,39 @@ def costs(context: Context) -> list[dict]:
     Returns
     -------
     list of dict
-        ``axis, value, eps, l, variant, pairs, matrix_ms, filter_ms, refine_ms, total_ms``
-        (means per join; total is the whole call), ``median_total_ms``, ``distance_fraction``.
+        ``axis, value, eps, l, variant, pairs, matrix_ms, filter_ms, refine_ms``, ``join_ms``
+        (their sum: the paper's join cost), ``total_ms`` (the whole call, argument and summary
+        checks included), all means per join, ``median_total_ms``, ``distance_fraction``.
     """
     if "costs" in context.cache:
         return context.cache["costs"]
     _warm_up(context)
     results = []
     for axis, value, eps, l in sweep_points():
-        reference = {}
-        for name, variant in VARIANTS.items():
-            stages, totals, fractions = [], [], []
-            for a, b in context.cost_pairs:
+        # Variants interleaved pair by pair, so a slow moment of the machine hits them all alike.
+        stages = {name: [] for name in VARIANTS}
+        totals = {name: [] for name in VARIANTS}
+        fractions = {name: [] for name in VARIANTS}
+        for a, b in context.cost_pairs:
+            reference = None
+            for name, variant in VARIANTS.items():
                 rows, stats, seconds = _join(context, a, b, eps, l, variant)
-                if name == DEFAULT_VARIANT:
-                    reference[(a, b)] = rows
-                elif not np.array_equal(rows, reference[(a, b)]):
+                if reference is None:
+                    reference = rows
+                elif not np.array_equal(rows, reference):
                     context.cache["mismatches"] = context.cache.get("mismatches", 0) + 1
                     print(f"MISMATCH: {name} differs from {DEFAULT_VARIANT} on {a} x {b}, eps {eps}, l {l}")
-                stages.append([stats.seconds["matrix"], stats.seconds["filter"], stats.seconds["refine"]])
-                totals.append(seconds)
-                fractions.append(stats.distance_fraction)
-            mean = 1000 * np.mean(stages, axis=0)
+                stages[name].append([stats.seconds["matrix"], stats.seconds["filter"], stats.seconds["refine"]])
+                totals[name].append(seconds)
+                fractions[name].append(stats.distance_fraction)
+        for name in VARIANTS:
+            mean = 1000 * np.mean(stages[name], axis=0)
             results.append({"axis": axis, "value": value, "eps": eps, "l": l, "variant": name,
                             "pairs": len(context.cost_pairs), "matrix_ms": mean[0], "filter_ms": mean[1],
-                            "refine_ms": mean[2], "total_ms": 1000 * np.mean(totals),
-                            "median_total_ms": 1000 * np.median(totals), "distance_fraction": np.mean(fractions)})
+                            "refine_ms": mean[2], "join_ms": float(mean.sum()),
+                            "total_ms": 1000 * np.mean(totals[name]),
+                            "median_total_ms": 1000 * np.median(totals[name]),
+                            "distance_fraction": float(np.mean(fractions[name]))})
     context.cache["costs"] = results
     return results
 
@@ -114,8 +121,8 @@ def delta_costs(context: Context) -> list[dict]:
     Returns
     -------
     list of dict
-        ``delta, frames_per_block, matrix_ms, total_ms, distance_fraction, block_pairs_matched,
-        pairs``.
+        ``delta, frames_per_block, matrix_ms, total_ms`` (matrix + filter + refine),
+        ``distance_fraction, block_pairs_matched, pairs``.
     """
     if "delta" in context.cache:
         return context.cache["delta"]
@@ -127,9 +134,9 @@ def delta_costs(context: Context) -> list[dict]:
         blocks = sum(len(summaries[s].start) for s in context.library.ids)
         matrix, totals, fractions, matched, answers = [], [], [], [], []
         for a, b in context.cost_pairs:
-            rows, stats, seconds = _join(context, a, b, EPS, L, VARIANTS[DEFAULT_VARIANT], delta)
+            rows, stats, _ = _join(context, a, b, EPS, L, VARIANTS[DEFAULT_VARIANT], delta)
             matrix.append(stats.seconds["matrix"])
-            totals.append(seconds)
+            totals.append(sum(stats.seconds.values()))
             fractions.append(stats.distance_fraction)
             matched.append(stats.block_pairs_matched)
             answers.append(rows)
