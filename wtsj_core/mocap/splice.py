@@ -151,7 +151,7 @@ def splice(a: ChannelMotion, b: ChannelMotion, cut_a: int, cut_b: int, *, anchor
     ------
     SpliceError
         If the rigs differ, a cut is outside its recording, ``blend_frames`` is negative or
-        the topmost joint cannot carry the alignment.
+        no joint at or above the pelvis can carry the alignment.
     """
     check_same_rig(a, b)
     if not (0 <= cut_a < a.n_frames and 0 <= cut_b < b.n_frames):
