@@ -180,7 +180,7 @@ def _sha256(path: Path) -> str:
 
 
 def plan_splice(out, a: str, b: str, params, *, family: int | None = None,
-                number: int | None = None) -> SplicePlan:
+                number: int | None = None, sources: tuple | None = None) -> SplicePlan:
     """Pick the connection of ``a`` x ``b`` and find its cut.
 
     Parameters
@@ -193,6 +193,8 @@ def plan_splice(out, a: str, b: str, params, *, family: int | None = None,
         The parameter set (:func:`jobs.results.resolve_run`).
     family, number : int, optional
         As for :func:`choose_connection`.
+    sources : tuple of Path, optional
+        The two source files, if already looked up and checked.
 
     Returns
     -------
@@ -210,7 +212,8 @@ def plan_splice(out, a: str, b: str, params, *, family: int | None = None,
     library = library_ids(out, params)
     for seq_id in (a, b):
         check_sequence_id(out, seq_id, params, library)
-    sources = (_source_file(out, a, params), _source_file(out, b, params))
+    if sources is None:
+        sources = (_source_file(out, a, params), _source_file(out, b, params))
     row = choose_connection(pair_rows(out, a, b, params), a, b, family, number)
     connection = tuple(int(row[c]) for c in ("a_start", "a_end", "b_start", "b_end"))
     features = load_features(out, [a, b], versions=params.library, runs=params.state.done_runs)
@@ -301,9 +304,10 @@ def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, 
     params = resolve_run(out, eps, l, delta)
     for seq_id in (a, b):
         check_sequence_id(out, seq_id, params)
-    motion_a, motion_b = (read_channel_motion(_source_file(out, seq_id, params)) for seq_id in (a, b))
+    sources = tuple(_source_file(out, seq_id, params) for seq_id in (a, b))
+    motion_a, motion_b = (read_channel_motion(path) for path in sources)
     check_same_rig(motion_a, motion_b)  # before looking for a connection: the plainer reason
-    plan = plan_splice(out, a, b, params, family=family, number=number)
+    plan = plan_splice(out, a, b, params, family=family, number=number, sources=sources)
     rig = motion_a.rig
     output = default_output(a, b, rig.suffix) if output is None else Path(output)
     if output.suffix.lower() != rig.suffix:
