@@ -261,6 +261,13 @@ def test_recordings_of_different_rigs_or_rates_are_refused(tmp_path):
     assert "frames per second" in _refusal(bandai, slow)
 
 
+def test_a_feature_file_has_no_channels_to_splice(tmp_path):
+    features = tmp_path / "take.npy"
+    np.save(features, np.zeros((10, 30), dtype=np.float32))
+    with pytest.raises(ValueError, match="not a motion file"):
+        read_channel_motion(features)
+
+
 def test_bad_cuts_and_blends_are_refused():
     bandai = BANDAI / "dataset-1_walk_sad_001.bvh"
     other = BANDAI / "dataset-1_walk_sad_002.bvh"

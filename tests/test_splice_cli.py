@@ -88,3 +88,27 @@ def test_a_pair_without_connections_says_so(sample_results, cli, sample_expected
     a, b = lonely[0]
     code, _, err = cli("splice", a, b, "--out", sample_results, "-o", tmp_path / "x.amc")
     assert code == 1 and "have no connection to splice" in err
+
+
+def test_concurrent_splices_to_one_name_leave_one_whole_file(sample_results, tmp_path, cli):
+    """Three real processes write the same output at once: the file is one of their answers, whole."""
+    import subprocess
+    import sys
+
+    blends = ("0", "12", "30")
+    expected = {}
+    for blend in blends:
+        alone = tmp_path / f"alone-{blend}.amc"
+        assert cli("splice", "02_01", "02_02", "--out", sample_results, "-o", alone, "--blend-frames", blend)[0] == 0
+        expected[blend] = alone.read_bytes()
+    assert len(set(expected.values())) == 3
+    target = tmp_path / "shared" / "walk.amc"
+    processes = [subprocess.Popen([sys.executable, "-m", "jobs.cli", "splice", "02_01", "02_02", "--out",
+                                   str(sample_results), "-o", str(target), "--blend-frames", blend],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE) for blend in blends]
+    for process in processes:
+        _, err = process.communicate(timeout=300)
+        assert process.returncode == 0, err.decode()
+    assert target.read_bytes() in expected.values()
+    assert sorted(p.name for p in target.parent.iterdir()) == ["walk.amc"]  # no temporary file left
+    assert read_amc(target, read_asf(ASF)).n_frames > 0

@@ -164,10 +164,14 @@ def read_channel_motion(path: str | PathLike[str], asf: str | PathLike[str] | No
     ------
     MocapParseError, FileNotFoundError
         As :func:`read_motion`.
+    ValueError
+        For a file that is neither ``.amc`` nor ``.bvh`` (e.g. a ``.npy`` feature file).
     """
     path = Path(path)
     if path.suffix.lower() == ".bvh":
         return read_bvh_channels(path)
+    if path.suffix.lower() != ".amc":
+        raise ValueError(f"{path.name}: not a motion file (.amc or .bvh), so it has no channels to edit")
     skeleton_file = Path(asf) if asf is not None else find_skeleton(path)
     return read_amc_channel_motion(path, read_asf(skeleton_file), skeleton_file, CMU_FRAME_RATE)
 
