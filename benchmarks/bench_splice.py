@@ -32,6 +32,7 @@ from wtsj_core import best_cut, best_path, l_eps_join  # noqa: E402
 from wtsj_core.mocap import (SpliceError, detect_up_axis, geometric_features, iter_library,  # noqa: E402
                              read_channel_motion, splice)
 from wtsj_core.mocap.body import body_point_indices  # noqa: E402
+from wtsj_core.mocap.splice import fade_blend_frames  # noqa: E402
 
 EPS = 0.25
 
@@ -82,7 +83,7 @@ def main(argv=None) -> int:
     if args.max_pairs:
         connected = connected[: args.max_pairs]
 
-    hard, blended, seconds, refused, ends, names = [], [], [], 0, 0, []
+    hard, blended, lengthened, lengths, seconds, refused, ends, names = [], [], [], [], [], 0, 0, []
     for a, b, c in connected:
         (A, pos_a, P), (B, pos_b, Q) = recordings[a], recordings[b]
         path, _ = best_path(P, Q, (c.p_start, c.p_end, c.q_start, c.q_end), EPS)
@@ -104,6 +105,10 @@ def main(argv=None) -> int:
             names.append((a, b, p, q, float(own / p99)))
             cut = splice(A, B, p, q, anchors=anchors, up=up, blend_frames=0)
             hard.append(_seam_ratio(cut.positions().positions, p, blend, p99))
+            longer = fade_blend_frames(A, B, p, q, anchors=anchors, up=up, blend_frames=blend, max_speed=p99)
+            out = splice(A, B, p, q, anchors=anchors, up=up, blend_frames=longer)
+            lengthened.append(_seam_ratio(out.positions().positions, p, longer, p99))
+            lengths.append((min(longer, B.n_frames - q - 1), longer > blend))
         except SpliceError as exc:
             refused += 1
             print(f"  refused {a} x {b}: {exc}")
@@ -111,13 +116,18 @@ def main(argv=None) -> int:
         print("no pair to splice")
         return 0
     rows = []
-    for name, ratios in (("hard cut", np.array(hard)), (f"blend {args.blend_seconds:g} s", np.array(blended))):
+    series = (("hard cut", hard), (f"blend {args.blend_seconds:g} s", blended),
+              (f"blend >= {args.blend_seconds:g} s, lengthened", lengthened))
+    for name, ratios in ((name, np.array(values)) for name, values in series):
         rows.append([name, len(ratios), f"{np.median(ratios):.2f}", f"{np.percentile(ratios, 90):.2f}",
                      f"{ratios.max():.2f}", f"{100 * np.mean(ratios <= 2):.1f} %"])
     print(f"splices : {len(blended)} pairs spliced at their best cut ({refused} refused, {ends} with the cut at B's "
           "last frame left out)")
     print("seam ratio = largest joint jump over the seam and blend / p99 per-frame joint speed of the two recordings")
     print(table(["splice", "pairs", "median", "p90", "max", "ratio <= 2"], rows))
+    frames = np.array([n for n, _ in lengths])
+    print(f"lengthened blends (wtsj splice's default): {100 * np.mean([more for _, more in lengths]):.1f} % longer "
+          f"than asked; frames median {np.median(frames):.0f}, max {frames.max()}")
     print("largest blended seam ratios:")
     for k in np.argsort(blended)[::-1][:5]:
         a, b, p, q, own = names[k]

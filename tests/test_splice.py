@@ -19,7 +19,7 @@ from wtsj_core.mocap import (SpliceError, load_features, read_amc, read_asf, rea
 from wtsj_core.mocap.body import body_point_indices
 from wtsj_core.mocap.quaternions import euler_angles, matrices_from_quaternions, quaternions_from_matrices, slerp
 from wtsj_core.mocap.rotations import euler_rotations
-from wtsj_core.mocap.splice import smoothstep_weights
+from wtsj_core.mocap.splice import fade_blend_frames, joint_speed, smoothstep_weights
 
 from .bvh_edit import every_kth_frame, z_up_scaled
 from .conftest import SHARED
@@ -297,3 +297,24 @@ def test_a_still_ground_root_stays_put_and_a_moving_one_carries_the_move(cuts):
         _, _, residual = rigid_fit(X, out.positions().positions[after].reshape(-1, 3))
         assert residual <= 1e-5 * float(np.ptp(X, axis=0).max())
     assert out.n_frames == p + B.n_frames - q
+
+
+def test_a_large_offset_at_the_cut_lengthens_the_blend_until_the_seam_is_smooth():
+    # A real pair whose poses differ a lot at the best cut (a "feminine" bow into a "proud" one).
+    a, b = BANDAI / "dataset-1_bow_feminine_001.bvh", BANDAI / "dataset-1_bow_proud_001.bvh"
+    p, q = core_cut(a, b, 15)
+    A, B = read_channel_motion(a), read_channel_motion(b)
+    anchors = body_point_indices(A.positions())
+    speed = joint_speed(A.positions().positions, B.positions().positions)
+    assert speed == pytest.approx(np.percentile(np.concatenate(
+        [joint_speeds(A.positions().positions), joint_speeds(B.positions().positions)]), 99))
+    longer = fade_blend_frames(A, B, p, q, anchors=anchors, up=1, blend_frames=8, max_speed=speed)
+    assert longer > 8
+    assert fade_blend_frames(A, B, p, q, anchors=anchors, up=1, blend_frames=8, max_speed=0.0) == 8
+    assert fade_blend_frames(A, B, p, q, anchors=anchors, up=1, blend_frames=longer + 5, max_speed=speed) == longer + 5
+    ratio = {}
+    for blend in (8, longer):
+        out = splice(A, B, p, q, anchors=anchors, up=1, blend_frames=blend)
+        jumps = np.linalg.norm(np.diff(out.positions().positions, axis=0), axis=2).max(axis=1)
+        ratio[blend] = jumps[p : p + blend + 2].max() / speed
+    assert ratio[8] > 2 >= ratio[longer]

@@ -35,6 +35,9 @@ def add_splice_arguments(parser: argparse.ArgumentParser) -> None:
     blend.add_argument("--blend-frames", type=int, metavar="N", help="frames after the cut to blend over (0: hard cut)")
     blend.add_argument("--blend-seconds", type=float, metavar="S",
                        help="seconds to blend over (default: config splice.blend_seconds)")
+    parser.add_argument("--fixed-blend", action="store_true",
+                        help="blend over exactly that long; by default a large offset at the cut lengthens the blend "
+                             "so that no joint fades faster than the recordings' 99th-percentile joint speed")
     parser.add_argument("--preview", type=Path, metavar="FILE.gif", help="also draw the seam as a stick-figure GIF")
     parser.add_argument("--config", type=Path, help="TOML config: skeleton settings, splice.blend_seconds, paths.out")
     parser.set_defaults(handler=run_splice)
@@ -82,7 +85,7 @@ def run_splice(args) -> int:
         settings = config.ingest
         result = splice_sequences(
             out, args.a, args.b, args.output,
-            family=args.family, number=args.connection, blend_frames=args.blend_frames,
+            family=args.family, number=args.connection, blend_frames=args.blend_frames, fixed_blend=args.fixed_blend,
             blend_seconds=config.splice.blend_seconds if args.blend_seconds is None else args.blend_seconds,
             joint_map=dict(settings.joint_map), up=settings.up, eps=args.eps, l=args.l, delta=args.delta)
         if args.preview is not None:
@@ -95,8 +98,10 @@ def run_splice(args) -> int:
     plan = result.plan
     skeleton = f" (for skeleton {result.skeleton})" if result.skeleton is not None else ""
     print(f"wrote {result.output}{skeleton}: {result.frames} frames at {result.frame_rate:g} fps")
+    longer = (f" (lengthened from {result.blend_asked}: a large offset at the cut)"
+              if result.blend_frames > result.blend_asked else "")
     print(f"  {plan.a} frames 0-{plan.file_cut[0]}, then {plan.b} from frame {plan.file_cut[1] + 1} on, "
-          f"blended over {result.blend_frames} frames")
+          f"blended over {result.blend_frames} frames{longer}")
     print(f"  connection {plan.number} (family {plan.family}): {plan.a}[{plan.connection[0]}:{plan.connection[1]}] ~ "
           f"{plan.b}[{plan.connection[2]}:{plan.connection[3]}], cut at library frames {plan.cut[0]}, {plan.cut[1]}")
     if args.preview is not None:

@@ -21,6 +21,7 @@ from jobs.results import QueryError, check_sequence_id, library_ids, load_featur
     sequence_rows, source_of
 from wtsj_core import best_cut, best_path
 from wtsj_core.mocap import ChannelMotion, check_same_rig, detect_up_axis, read_channel_motion, source_frames, splice
+from wtsj_core.mocap.splice import fade_blend_frames, joint_speed
 from wtsj_core.mocap.body import body_point_indices
 
 _SHA_CHUNK = 1 << 20
@@ -79,6 +80,8 @@ class SpliceResult:
         The spliced motion.
     up : {"y", "z"}
         The files' up axis.
+    blend_asked : int
+        The blend length asked for (``blend_frames`` is longer when the seam needed it).
     """
 
     plan: SplicePlan
@@ -89,6 +92,7 @@ class SpliceResult:
     skeleton: Path | None
     motion: ChannelMotion
     up: str = "y"
+    blend_asked: int = 0
 
 
 def pair_rows(out, a: str, b: str, params) -> pd.DataFrame:
@@ -262,8 +266,8 @@ def blend_frame_count(blend_seconds: float, frame_rate: float) -> int:
 
 
 def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, number: int | None = None,
-                     blend_frames: int | None = None, blend_seconds: float = 0.25, joint_map=None,
-                     up: str = "auto", eps=None, l=None, delta=None) -> SpliceResult:
+                     blend_frames: int | None = None, blend_seconds: float = 0.25, fixed_blend: bool = False,
+                     joint_map=None, up: str = "auto", eps=None, l=None, delta=None) -> SpliceResult:
     """Write the motion that plays ``a`` up to the cut and continues with ``b``.
 
     Parameters
@@ -281,6 +285,10 @@ def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, 
         Frames to blend over; default ``blend_seconds`` at the sources' rate.
     blend_seconds : float, optional
         The blend's length when ``blend_frames`` is not given.
+    fixed_blend : bool, optional
+        Keep that length. By default a blend (not a hard cut) is lengthened when the offset at the cut is large,
+        so that the fade moves no joint faster than the two recordings' 99th-percentile joint
+        speed (:func:`wtsj_core.mocap.splice.fade_blend_frames`).
     joint_map : mapping, optional
         Body point -> joint name, for rigs the tables do not know (as on ingest).
     up : {"auto", "y", "z"}, optional
@@ -318,12 +326,18 @@ def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, 
     axis = detect_up_axis(positions.positions, anchors["root"], anchors["head"]) if up == "auto" else up
     if blend_frames is None:
         blend_frames = blend_frame_count(blend_seconds, motion_a.frame_rate)
+    asked = blend_frames
+    if not fixed_blend and blend_frames > 0:  # 0 asks for a hard cut
+        speed = joint_speed(positions.positions, motion_b.positions().positions)
+        blend_frames = fade_blend_frames(motion_a, motion_b, plan.file_cut[0], plan.file_cut[1], anchors=anchors,
+                                         up="xyz".index(axis), blend_frames=blend_frames, max_speed=speed)
     spliced = splice(motion_a, motion_b, plan.file_cut[0], plan.file_cut[1], anchors=anchors,
                      up="xyz".index(axis), blend_frames=blend_frames)
     write_atomically(spliced, output)
     skeleton = Path(rig.asf) if rig.format == "amc" and rig.asf else None
-    return SpliceResult(plan, output, spliced.n_frames, spliced.frame_rate,
-                        min(blend_frames, motion_b.n_frames - plan.file_cut[1] - 1), skeleton, spliced, axis)
+    tail = motion_b.n_frames - plan.file_cut[1] - 1
+    return SpliceResult(plan, output, spliced.n_frames, spliced.frame_rate, min(blend_frames, tail), skeleton,
+                        spliced, axis, min(asked, tail))
 
 
 def write_atomically(motion: ChannelMotion, output: Path) -> None:

@@ -16,7 +16,8 @@ the seam invisible:
    (``slerp(identity, D, w) @ R_B``, with ``D = R_A @ R_B^T`` at the seam); rotations of one
    or two angles (ASF bones with fewer dof), and translations, blend their values linearly,
    the angle differences taken the short way round. Only B's own frames are used, so a cut at
-   the very end of A works too.
+   the very end of A works too. :func:`fade_blend_frames` lengthens a blend whose offset is
+   large, so that the fade moves no joint faster than the recordings themselves do.
 
 Both recordings must share a rig (:func:`check_same_rig`): the same joints, parents and
 channels, and the same frame rate. The result uses A's rig (BVH hierarchy or ASF skeleton):
@@ -94,6 +95,59 @@ def smoothstep_weights(blend_frames: int) -> np.ndarray:
     """
     x = np.arange(1, blend_frames + 1) / (blend_frames + 1)
     return 1.0 - x * x * (3.0 - 2.0 * x)
+
+
+def joint_speed(*positions: np.ndarray, percentile: float = 99.0) -> float:
+    """A percentile of the per-frame joint speed of motions: how far joints move in one frame.
+
+    Parameters
+    ----------
+    *positions : ndarray, shape (n_frames, n_joints, 3)
+        World joint positions of one or more motions, pooled.
+    percentile : float, optional
+        Which percentile (default 99) of every joint's frame-to-frame displacements.
+
+    Returns
+    -------
+    float
+        In position units per frame; 0 if no motion has two frames.
+    """
+    steps = [np.linalg.norm(np.diff(p, axis=0), axis=2).ravel() for p in positions if len(p) > 1]
+    return float(np.percentile(np.concatenate(steps), percentile)) if steps else 0.0
+
+
+def fade_blend_frames(a: ChannelMotion, b: ChannelMotion, cut_a: int, cut_b: int, *, anchors: dict[str, int],
+                      up: int, blend_frames: int, max_speed: float) -> int:
+    """A blend length of at least ``blend_frames`` over which the seam offset fades no faster than ``max_speed``.
+
+    The smoothstep fade of an offset ``d`` over ``m`` frames moves a joint by at most
+    ``1.5 d / (m + 1)`` per frame, so ``m >= ceil(1.5 d / max_speed) - 1`` keeps the fade itself
+    below ``max_speed`` (e.g. the recordings' 99th-percentile joint speed, :func:`joint_speed`).
+    ``d`` is the largest joint distance between A at ``cut_a`` and aligned B at ``cut_b``.
+
+    Parameters
+    ----------
+    a, b, cut_a, cut_b, anchors, up
+        As for :func:`splice`.
+    blend_frames : int
+        The shortest blend wanted.
+    max_speed : float
+        Position units per frame; ``<= 0`` keeps ``blend_frames``.
+
+    Returns
+    -------
+    int
+        The blend length, ``>= blend_frames``.
+    """
+    check_same_rig(a, b)
+    if max_speed <= 0 or not np.isfinite(max_speed):
+        return blend_frames
+    on_a = a.with_values(b.values, b.source)
+    aligned = align_root(a, on_a, cut_a, cut_b, anchors=anchors, up=up)
+    there = a.rig.motion(aligned[cut_b : cut_b + 1], a.frame_rate).positions[0]
+    here = a.rig.motion(a.values[cut_a : cut_a + 1], a.frame_rate).positions[0]
+    offset = float(np.linalg.norm(there - here, axis=1).max())
+    return max(blend_frames, int(np.ceil(1.5 * offset / max_speed)) - 1)
 
 
 def heading_and_floor(positions: np.ndarray, frame: int, anchors: dict[str, int], up: int) -> tuple[float, np.ndarray]:
