@@ -2,7 +2,8 @@
 
 Every pair of a real library is joined by the core at the files' own rate (``l`` from
 ``--min-seconds``). For each connectable pair, the longest maximal connection's best cut
-(``best_path`` + ``best_cut``) is spliced twice: as a hard cut (no blend) and blended over
+(``best_path`` + ``best_cut``, among the path's pairs that leave B the blend's frames, as
+``wtsj splice`` chooses it) is spliced twice: as a hard cut (no blend) and blended over
 ``--blend-seconds``. The seam ratio is the largest joint jump over the seam and the blend,
 divided by the 99th-percentile per-frame joint speed of the two recordings (``wtsj splice``'s
 tests require at most 2 on their pairs). Prints the distribution of that ratio and the time per
@@ -87,12 +88,13 @@ def main(argv=None) -> int:
     for a, b, c in connected:
         (A, pos_a, P), (B, pos_b, Q) = recordings[a], recordings[b]
         path, _ = best_path(P, Q, (c.p_start, c.p_end, c.q_start, c.q_end), EPS)
-        p, q = best_cut(P, Q, path)
+        blend = int(round(args.blend_seconds * A.frame_rate))
+        roomy = path[path[:, 1] <= len(Q) - 1 - blend]  # as wtsj splice: leave B the blend's frames
+        p, q = best_cut(P, Q, roomy if len(roomy) else path)
         anchors = body_point_indices(pos_a)
         up = "xyz".index(detect_up_axis(pos_a.positions, anchors["root"], anchors["head"]))
         speeds = np.concatenate([np.linalg.norm(np.diff(m.positions, axis=0), axis=2).ravel() for m in (pos_a, pos_b)])
         p99 = float(np.percentile(speeds, 99))
-        blend = int(round(args.blend_seconds * A.frame_rate))
         if q == B.n_frames - 1:
             ends += 1  # the cut is B's last frame: nothing of B would play
             continue

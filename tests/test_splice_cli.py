@@ -18,12 +18,14 @@ from .spark_helpers import library_features
 ASF = SAMPLE / "subjects" / "02" / "02.asf"
 
 
-def _expected_cut(rows, number: int) -> tuple[int, int]:
+def _expected_cut(rows, number: int, room: int = 30) -> tuple[int, int]:
+    """The core's best cut of connection ``number`` among path pairs leaving 02_02 ``room`` frames after it."""
     row = rows.iloc[number]
     features = library_features(SAMPLE)
     P, Q = features["02_01"], features["02_02"]
     path, _ = best_path(P, Q, (row.a_start, row.a_end, row.b_start, row.b_end), 0.25)
-    return best_cut(P, Q, path)
+    roomy = [pair for pair in path.tolist() if pair[1] <= len(Q) - 1 - room]
+    return best_cut(P, Q, roomy or path)
 
 
 def test_splice_writes_the_best_familys_cut_as_amc_with_a_preview(sample_results, cli, tmp_path):
@@ -34,7 +36,7 @@ def test_splice_writes_the_best_familys_cut_as_amc_with_a_preview(sample_results
     rows = pair_rows(sample_results, "02_01", "02_02", resolve_run(sample_results))
     best = rows[rows.representative].sort_values(["score", "number"], ascending=[False, True]).iloc[0]
     assert f"connection {best.number} (family {best.family})" in out
-    p, q = _expected_cut(rows, int(best.number))
+    p, q = _expected_cut(rows, int(best.number), room=12)
     assert f"cut at library frames {p}, {q}" in out
     motion = read_amc(output, read_asf(ASF))
     assert motion.n_frames == p + 1 + SAMPLE_FRAMES["02_02"] - q - 1  # the sample is at 120 fps already
@@ -57,7 +59,7 @@ def test_splice_lists_and_picks_connections_by_number_and_family(sample_results,
                          "-o", tmp_path / "last.amc", "--blend-seconds", "0")
     assert code == 0, err
     assert f"connection {last} " in out and "blended over 0 frames" in out
-    assert "cut at library frames {}, {}".format(*_expected_cut(rows, last)) in out
+    assert "cut at library frames {}, {}".format(*_expected_cut(rows, last, room=0)) in out
     family = int(rows.family.iloc[-1])
     code, out, err = cli("splice", "02_01", "02_02", "--out", sample_results, "--family", family,
                          "-o", tmp_path / "family.amc")
@@ -112,3 +114,14 @@ def test_concurrent_splices_to_one_name_leave_one_whole_file(sample_results, tmp
     assert target.read_bytes() in expected.values()
     assert sorted(p.name for p in target.parent.iterdir()) == ["walk.amc"]  # no temporary file left
     assert read_amc(target, read_asf(ASF)).n_frames > 0
+
+
+def test_the_cut_leaves_b_room_for_the_blend(sample_results, cli, tmp_path):
+    rows = pair_rows(sample_results, "02_01", "02_02", resolve_run(sample_results))
+    best = int(rows[rows.representative].sort_values(["score", "number"], ascending=[False, True]).number.iloc[0])
+    plain, roomy = _expected_cut(rows, best, room=0), _expected_cut(rows, best, room=150)
+    assert roomy != plain and roomy[1] <= SAMPLE_FRAMES["02_02"] - 1 - 150 < plain[1]
+    code, out, err = cli("splice", "02_01", "02_02", "--out", sample_results, "-o", tmp_path / "long.amc",
+                         "--blend-frames", "150", "--fixed-blend")
+    assert code == 0, err
+    assert "cut at library frames {}, {}".format(*roomy) in out and "blended over 150 frames" in out

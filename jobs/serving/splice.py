@@ -184,7 +184,7 @@ def _sha256(path: Path) -> str:
 
 
 def plan_splice(out, a: str, b: str, params, *, family: int | None = None,
-                number: int | None = None, sources: tuple | None = None) -> SplicePlan:
+                number: int | None = None, sources: tuple | None = None, room_seconds: float = 0.0) -> SplicePlan:
     """Pick the connection of ``a`` x ``b`` and find its cut.
 
     Parameters
@@ -199,6 +199,9 @@ def plan_splice(out, a: str, b: str, params, *, family: int | None = None,
         As for :func:`choose_connection`.
     sources : tuple of Path, optional
         The two source files, if already looked up and checked.
+    room_seconds : float, optional
+        Time B should still play after the cut (the blend): the cut is the best one among the
+        path's pairs that leave B that long, or the plain best cut if none does.
 
     Returns
     -------
@@ -222,7 +225,9 @@ def plan_splice(out, a: str, b: str, params, *, family: int | None = None,
     connection = tuple(int(row[c]) for c in ("a_start", "a_end", "b_start", "b_end"))
     features = load_features(out, [a, b], versions=params.library, runs=params.state.done_runs)
     path, _ = best_path(features[a], features[b], connection, params.eps)
-    cut = best_cut(features[a], features[b], path)
+    room = int(np.ceil(room_seconds * params.frame_rate))
+    roomy = path[path[:, 1] <= len(features[b]) - 1 - room]
+    cut = best_cut(features[a], features[b], roomy if len(roomy) else path)
     file_cut = []
     for seq_id, frame in zip((a, b), cut):
         rate, count = source_of(params.state.current, seq_id, params.frame_rate)
@@ -315,7 +320,8 @@ def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, 
     sources = tuple(_source_file(out, seq_id, params) for seq_id in (a, b))
     motion_a, motion_b = (read_channel_motion(path) for path in sources)
     check_same_rig(motion_a, motion_b)  # before looking for a connection: the plainer reason
-    plan = plan_splice(out, a, b, params, family=family, number=number, sources=sources)
+    asked_seconds = blend_seconds if blend_frames is None else blend_frames / motion_a.frame_rate
+    plan = plan_splice(out, a, b, params, family=family, number=number, sources=sources, room_seconds=asked_seconds)
     rig = motion_a.rig
     output = default_output(a, b, rig.suffix) if output is None else Path(output)
     if output.suffix.lower() != rig.suffix:
