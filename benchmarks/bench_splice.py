@@ -56,6 +56,7 @@ def _seam_ratio(out_positions: np.ndarray, cut: int, blend: int, p99: float) -> 
 
 
 def main(argv=None) -> int:
+    """Join, splice and measure every connectable pair of a library (module docstring); returns 0."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--library", type=Path, default=ROOT.parent / "shared" / "data" / "bvh" / "bandai1")
     parser.add_argument("--min-seconds", type=float, default=0.5, help="l in seconds (default 0.5)")
