@@ -15,8 +15,9 @@ from hypothesis import strategies as st
 
 from wtsj_core import best_cut, best_path, l_eps_join
 from wtsj_core.mocap import (SpliceError, load_features, read_amc, read_asf, read_bvh, read_channel_motion,
-                             splice)
+                             resample_motion, splice)
 from wtsj_core.mocap.body import body_point_indices
+from wtsj_core.mocap.channel_resample import resample_channels
 from wtsj_core.mocap.quaternions import euler_angles, matrices_from_quaternions, quaternions_from_matrices, slerp
 from wtsj_core.mocap.rotations import euler_rotations
 from wtsj_core.mocap.splice import fade_blend_frames, joint_speed, smoothstep_weights
@@ -318,3 +319,22 @@ def test_a_large_offset_at_the_cut_lengthens_the_blend_until_the_seam_is_smooth(
         jumps = np.linalg.norm(np.diff(out.positions().positions, axis=0), axis=2).max(axis=1)
         ratio[blend] = jumps[p : p + blend + 2].max() / speed
     assert ratio[8] > 2 >= ratio[longer]
+
+
+@pytest.mark.parametrize("path", [BVH / "xia" / "sexy_01_000.bvh", SAMPLE_02 / "02_01.amc",
+                                  BANDAI / "dataset-1_walk_sad_001.bvh"], ids=lambda p: p.suffix + p.parent.name)
+@pytest.mark.parametrize("rate", [24.0, 45.0, 60.0, 100.0])
+def test_resampled_channels_move_as_the_resampled_positions(path, rate):
+    motion = read_channel_motion(path)
+    resampled = resample_channels(motion, rate)
+    expected = resample_motion(motion.positions(), rate).positions  # positions interpolated linearly
+    got = resampled.positions().positions
+    assert resampled.frame_rate == rate and got.shape == expected.shape
+    extent = float(np.abs(expected).max())
+    # Where an output frame falls on a source frame the values are the source's, exactly.
+    at = np.arange(len(got)) * motion.frame_rate / rate
+    on_frame = np.abs(at - np.rint(at)) < 1e-9
+    np.testing.assert_array_equal(resampled.values[on_frame], motion.values[np.rint(at[on_frame]).astype(int)])
+    # In between, slerped rotations move joints along arcs: within 0.1 % of the extent of the chords.
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-3 * extent)
+    assert resample_channels(motion, motion.frame_rate) is motion

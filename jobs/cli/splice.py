@@ -98,6 +98,8 @@ def run_splice(args) -> int:
     plan = result.plan
     skeleton = f" (for skeleton {result.skeleton})" if result.skeleton is not None else ""
     print(f"wrote {result.output}{skeleton}: {result.frames} frames at {result.frame_rate:g} fps")
+    if abs(result.b_frame_rate - result.frame_rate) > 1e-4 * result.frame_rate:
+        print(f"  {plan.b} resampled from {result.b_frame_rate:g} to {result.frame_rate:g} fps")
     longer = (f" (lengthened from {result.blend_asked}: a large offset at the cut)"
               if result.blend_frames > result.blend_asked else "")
     print(f"  {plan.a} frames 0-{plan.file_cut[0]}, then {plan.b} from frame {plan.file_cut[1] + 1} on, "

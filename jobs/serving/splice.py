@@ -21,6 +21,7 @@ from jobs.results import QueryError, check_sequence_id, library_ids, load_featur
     sequence_rows, source_of
 from wtsj_core import best_cut, best_path
 from wtsj_core.mocap import ChannelMotion, check_same_rig, detect_up_axis, read_channel_motion, source_frames, splice
+from wtsj_core.mocap.channel_resample import resample_channels
 from wtsj_core.mocap.splice import fade_blend_frames, joint_speed
 from wtsj_core.mocap.body import body_point_indices
 
@@ -82,6 +83,8 @@ class SpliceResult:
         The files' up axis.
     blend_asked : int
         The blend length asked for (``blend_frames`` is longer when the seam needed it).
+    b_frame_rate : float
+        B's own frame rate (B is resampled to A's when they differ).
     """
 
     plan: SplicePlan
@@ -93,6 +96,7 @@ class SpliceResult:
     motion: ChannelMotion
     up: str = "y"
     blend_asked: int = 0
+    b_frame_rate: float = 0.0
 
 
 def pair_rows(out, a: str, b: str, params) -> pd.DataFrame:
@@ -310,7 +314,8 @@ def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, 
     QueryError
         As :func:`plan_splice`, or an output suffix that does not match the sources.
     SpliceError
-        Sequences of different rigs or frame rates (one line).
+        Sequences of different rigs (one line). B at another frame rate is resampled to A's
+        (:func:`wtsj_core.mocap.channel_resample.resample_channels`).
     MocapParseError
         A source file that no longer parses.
     """
@@ -319,6 +324,8 @@ def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, 
         check_sequence_id(out, seq_id, params)
     sources = tuple(_source_file(out, seq_id, params) for seq_id in (a, b))
     motion_a, motion_b = (read_channel_motion(path) for path in sources)
+    b_rate = motion_b.frame_rate
+    motion_b = resample_channels(motion_b, motion_a.frame_rate)  # the output plays at A's rate
     check_same_rig(motion_a, motion_b)  # before looking for a connection: the plainer reason
     asked_seconds = blend_seconds if blend_frames is None else blend_frames / motion_a.frame_rate
     plan = plan_splice(out, a, b, params, family=family, number=number, sources=sources, room_seconds=asked_seconds)
@@ -330,20 +337,23 @@ def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, 
     positions = motion_a.positions()
     anchors = body_point_indices(positions, joint_map)
     axis = detect_up_axis(positions.positions, anchors["root"], anchors["head"]) if up == "auto" else up
+    # B's cut in its frames at A's rate (its own file frame when B was not resampled).
+    cut_b = plan.file_cut[1] if motion_b.frame_rate == b_rate else int(
+        source_frames(plan.cut[1], motion_a.frame_rate, params.frame_rate, motion_b.n_frames))
     if blend_frames is None:
         blend_frames = blend_frame_count(blend_seconds, motion_a.frame_rate)
     asked = blend_frames
     if not fixed_blend and blend_frames > 0:  # 0 asks for a hard cut
         speed = joint_speed(positions.positions, motion_b.positions().positions)
-        blend_frames = fade_blend_frames(motion_a, motion_b, plan.file_cut[0], plan.file_cut[1], anchors=anchors,
+        blend_frames = fade_blend_frames(motion_a, motion_b, plan.file_cut[0], cut_b, anchors=anchors,
                                          up="xyz".index(axis), blend_frames=blend_frames, max_speed=speed)
-    spliced = splice(motion_a, motion_b, plan.file_cut[0], plan.file_cut[1], anchors=anchors,
+    spliced = splice(motion_a, motion_b, plan.file_cut[0], cut_b, anchors=anchors,
                      up="xyz".index(axis), blend_frames=blend_frames)
     write_atomically(spliced, output)
     skeleton = Path(rig.asf) if rig.format == "amc" and rig.asf else None
-    tail = motion_b.n_frames - plan.file_cut[1] - 1
+    tail = motion_b.n_frames - cut_b - 1
     return SpliceResult(plan, output, spliced.n_frames, spliced.frame_rate, min(blend_frames, tail), skeleton,
-                        spliced, axis, min(asked, tail))
+                        spliced, axis, min(asked, tail), b_rate)
 
 
 def write_atomically(motion: ChannelMotion, output: Path) -> None:
