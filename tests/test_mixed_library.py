@@ -1,4 +1,4 @@
-"""A library as found: CMU ASF/AMC beside BVH of three rigs at 30 and 120 fps, nested folders,
+"""A library as found: CMU ASF/AMC beside BVH of three rigs at 15, 30 and 120 fps, nested folders,
 a shared file stem, a broken file and an unknown rig, joined by the real Spark job.
 """
 from __future__ import annotations
@@ -15,12 +15,15 @@ from jobs.pipeline.run import run_all_pairs
 from jobs.results import library_connections, read_table, resolve_run
 from wtsj_core.mocap import read_bvh, read_motion, resampled_frame_count
 
+from .bvh_edit import every_kth_frame
 from .conftest import SHARED
 from .mocap_helpers import check_against_bvhio
 from .spark_helpers import expected_connections, job_config, job_connections, library_features
 
 BVH = SHARED / "data" / "bvh"
 BANDAI_WALKS = ("dataset-1_walk_normal_001.bvh", "dataset-1_walk_active_001.bvh", "dataset-1_walk_tired_001.bvh")
+SAD_WALKS = ("dataset-1_walk_sad_001.bvh", "dataset-1_walk_sad_002.bvh")
+SAD_15FPS = "dataset-1_walk_sad_002_15fps.bvh"
 
 
 def _build(library: Path, cmu_dir: Path) -> dict[str, Path]:
@@ -33,6 +36,9 @@ def _build(library: Path, cmu_dir: Path) -> dict[str, Path]:
     (library / "bandai").mkdir()
     for name in BANDAI_WALKS:
         shutil.copy(BVH / "bandai1" / name, library / "bandai" / name)
+    # Two takes of one walk, the second cut down to 15 fps: a third frame rate.
+    shutil.copy(BVH / "bandai1" / SAD_WALKS[0], library / "bandai" / SAD_WALKS[0])
+    every_kth_frame(BVH / "bandai1" / SAD_WALKS[1], library / "bandai" / SAD_15FPS, 2)
     (library / "styles" / "xia").mkdir(parents=True)
     shutil.copy(BVH / "xia" / "neutral_01_000.bvh", library / "styles" / "xia" / "neutral_01_000.bvh")
     # The same stem twice: both files are named by their relative paths.
@@ -46,7 +52,7 @@ def _build(library: Path, cmu_dir: Path) -> dict[str, Path]:
         "02_01-walk": library / "cmu" / "02" / "02_01-walk.amc",
         f"bandai/{BANDAI_WALKS[0]}": library / "bandai" / BANDAI_WALKS[0],
         f"retakes/{BANDAI_WALKS[0]}": library / "retakes" / BANDAI_WALKS[0],
-        **{Path(name).stem: library / "bandai" / name for name in BANDAI_WALKS[1:]},
+        **{Path(name).stem: library / "bandai" / name for name in (*BANDAI_WALKS[1:], SAD_WALKS[0], SAD_15FPS)},
         "neutral_01_000": library / "styles" / "xia" / "neutral_01_000.bvh",
     }
 
@@ -84,7 +90,7 @@ def test_rows_record_the_source_rate_and_frames_at_the_library_rate(mixed):
         assert row.n_frames == resampled_frame_count(motion.n_frames, motion.frame_rate, 120.0)
         np.testing.assert_array_equal(np.asarray(row.features, dtype=np.float32).reshape(row.n_frames, 30),
                                       features[seq_id])
-    assert {round(rate) for rate in rows.source_frame_rate.dropna()} == {30, 120}
+    assert {round(rate) for rate in rows.source_frame_rate.dropna()} == {15, 30, 120}
 
 
 def test_the_job_equals_the_core_over_every_pair_of_the_mixed_library(mixed, spark):
@@ -116,7 +122,8 @@ def test_query_maps_connections_to_the_files_own_frames(mixed, cli):
 def test_splice_of_two_bandai_takes_writes_their_rig_at_their_rate(mixed, cli, tmp_path):
     _, out, ids, _ = mixed
     conns = library_connections(out, resolve_run(out))
-    files = {seq_id: path for seq_id, path in ids.items() if path.suffix == ".bvh" and "dataset-1" in path.name}
+    files = {seq_id: path for seq_id, path in ids.items()
+             if path.suffix == ".bvh" and "dataset-1" in path.name and path.name != SAD_15FPS}
     # Two different takes (not a file and its retake copy).
     pairs = sorted({(a, b) for a, b in zip(conns.seq_a, conns.seq_b)
                     if a in files and b in files and files[a].name != files[b].name})
@@ -152,6 +159,24 @@ def test_splice_refuses_other_rigs_and_changed_files(mixed, cli, tmp_path):
     finally:
         path.write_bytes(original)
     assert not list(tmp_path.glob("x.*"))  # nothing written for a refused splice
+
+
+def test_a_take_at_another_frame_rate_is_resampled_to_the_first_ones(mixed, cli, tmp_path):
+    """A 30 fps take spliced with the 15 fps copy of another: both play at 30 fps."""
+    _, out, ids, _ = mixed
+    first, slow = Path(SAD_WALKS[0]).stem, Path(SAD_15FPS).stem
+    output = tmp_path / "walk.bvh"
+    code, text, err = cli("splice", first, slow, "--out", out, "-o", output)
+    assert code == 0, err
+    assert f"{slow} resampled from 15 to 30 fps" in text
+    spliced, a, b = read_bvh(output), read_bvh(ids[first]), read_bvh(ids[slow])
+    assert spliced.frame_rate == pytest.approx(a.frame_rate, rel=1e-7)
+    cut_a = int(re.search(r"frames 0-(\d+), then", text).group(1))
+    np.testing.assert_allclose(spliced.positions[: cut_a + 1], a.positions[: cut_a + 1], atol=1e-4)
+    speeds = np.concatenate([np.linalg.norm(np.diff(m.positions, axis=0), axis=2).ravel() for m in (a, b)])
+    blend = int(re.search(r"blended over (\d+) frames", text).group(1))
+    jumps = np.linalg.norm(np.diff(spliced.positions, axis=0), axis=2).max(axis=1)[cut_a : cut_a + blend + 2]
+    assert jumps.max() <= 2 * np.percentile(speeds, 99)
 
 
 def test_another_library_rate_ingests_everything_again(mixed, spark, tmp_path):

@@ -125,34 +125,3 @@ def test_the_cut_leaves_b_room_for_the_blend(sample_results, cli, tmp_path):
                          "--blend-frames", "150", "--fixed-blend")
     assert code == 0, err
     assert "cut at library frames {}, {}".format(*roomy) in out and "blended over 150 frames" in out
-
-
-def test_a_take_at_another_frame_rate_is_resampled_to_the_first_ones(spark, cli, tmp_path):
-    """Two Bandai takes, one cut down to 15 fps: the job joins them at 120 fps, splice plays both at 30."""
-    from jobs.pipeline.run import run_all_pairs
-    from wtsj_core.mocap import read_bvh
-
-    from .bvh_edit import every_kth_frame
-    from .conftest import SHARED
-    from .spark_helpers import job_config
-
-    bandai = SHARED / "data" / "bvh" / "bandai1"
-    library, out = tmp_path / "library", tmp_path / "out"
-    library.mkdir()
-    first = library / "sad_001.bvh"
-    first.write_bytes((bandai / "dataset-1_walk_sad_001.bvh").read_bytes())
-    every_kth_frame(bandai / "dataset-1_walk_sad_002.bvh", library / "sad_002_15fps.bvh", 2)
-    assert run_all_pairs(spark, job_config(library, out), log=lambda line: None).connections > 0
-    output = tmp_path / "walk.bvh"
-    code, text, err = cli("splice", "sad_001", "sad_002_15fps", "--out", out, "-o", output)
-    assert code == 0, err
-    assert "sad_002_15fps resampled from 15 to 30 fps" in text
-    spliced, a = read_bvh(output), read_bvh(first)
-    assert spliced.frame_rate == pytest.approx(a.frame_rate, rel=1e-7)
-    cut_a = int(re.search(r"frames 0-(\d+), then", text).group(1))
-    np.testing.assert_allclose(spliced.positions[: cut_a + 1], a.positions[: cut_a + 1], atol=1e-4)
-    b = read_bvh(library / "sad_002_15fps.bvh")
-    speeds = np.concatenate([np.linalg.norm(np.diff(m.positions, axis=0), axis=2).ravel() for m in (a, b)])
-    blend = int(re.search(r"blended over (\d+) frames", text).group(1))
-    jumps = np.linalg.norm(np.diff(spliced.positions, axis=0), axis=2).max(axis=1)[cut_a : cut_a + blend + 2]
-    assert jumps.max() <= 2 * np.percentile(speeds, 99)
