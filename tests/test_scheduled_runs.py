@@ -321,7 +321,7 @@ def test_overlapping_runs_on_one_folder_never_hurt_each_other(spark, tmp_path):
 def test_plan_ingest_decides_by_size_mtime_then_content(tmp_path):
     import pandas as pd
 
-    from jobs.pipeline.ingest import file_sha256, file_stat
+    from jobs.file_identity import file_sha256, file_stat
     from jobs.pipeline.run import plan_ingest
 
     for name, text in (("same", b"a"), ("touched", b"b"), ("changed", b"c"), ("fixed", b"d"), ("new", b"e"),

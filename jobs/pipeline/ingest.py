@@ -1,13 +1,13 @@
 """Stage 1, ingest (map): library files -> the ``sequences`` rows (features, or the error)."""
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Iterator
 from pathlib import Path
 
 import pandas as pd
 
 from jobs.config import IngestConfig
+from jobs.file_identity import file_sha256, file_stat
 from wtsj_core.feature_file import FEATURE_SUFFIX, read_feature_file
 from wtsj_core.mocap import FEATURE_DIM
 
@@ -36,27 +36,6 @@ def library_files(library: str | Path) -> list[tuple[str, Path]]:
     paths += [path for path in sorted(library.rglob("*" + FEATURE_SUFFIX))
               if path.is_file() and not any(part.startswith(".") for part in path.relative_to(library).parts)]
     return sorted(sequence_ids(library, paths).items())
-
-
-def file_stat(path) -> tuple[int, int]:
-    """Return ``(size in bytes, mtime in ns)`` of a file, or ``(-1, -1)`` if it cannot be read."""
-    try:
-        st = Path(path).stat()
-    except OSError:
-        return -1, -1
-    return int(st.st_size), int(st.st_mtime_ns)
-
-
-def file_sha256(path) -> str | None:
-    """Return the SHA-256 hex digest of a file's content, or None if it cannot be read."""
-    digest = hashlib.sha256()
-    try:
-        with open(path, "rb") as f:
-            for chunk in iter(lambda: f.read(1 << 20), b""):
-                digest.update(chunk)
-    except OSError:
-        return None
-    return digest.hexdigest()
 
 
 def subject_of(seq_id: str) -> str:

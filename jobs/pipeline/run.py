@@ -230,7 +230,9 @@ def _sequence_rows(out):
 
 def _plan_step(run: _Run):
     # What this run must do, decided on the driver (the listing and the version rows are small).
-    from .ingest import file_stat, library_files
+    from jobs.file_identity import file_stat
+
+    from .ingest import library_files
 
     done = done_run_ids(read_run_log(run.out))
     rows = _sequence_rows(run.out)
@@ -285,7 +287,9 @@ def plan_ingest(listed: dict, stats: dict, current, rows, ingest_key: str | None
         changed content, moved, back after removal, or made with other settings) and ``(seq_id, version, source)`` per
         sequence whose file is gone.
     """
-    from .ingest import file_sha256, subject_of
+    from jobs.file_identity import file_sha256
+
+    from .ingest import subject_of
 
     last = rows.groupby("seq_id").version.max().to_dict() if len(rows) else {}
     for seq_id, version in current.version.items():

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from jobs.file_identity import file_sha256
 from jobs.results import QueryError, check_sequence_id, library_ids, load_features, read_table, resolve_run, \
     sequence_rows, source_of
 from wtsj_core import best_cut, best_path
@@ -24,9 +25,6 @@ from wtsj_core.mocap import ChannelMotion, check_same_rig, detect_up_axis, read_
 from wtsj_core.mocap.channel_resample import resample_channels
 from wtsj_core.mocap.splice import fade_blend_frames, joint_speed
 from wtsj_core.mocap.body import body_point_indices
-
-_SHA_CHUNK = 1 << 20
-
 
 @dataclass(frozen=True)
 class SplicePlan:
@@ -172,19 +170,49 @@ def _source_file(out, seq_id: str, params) -> Path:
     source, sha = Path(rows.source.iloc[0]), rows.sha256.iloc[0]
     if not source.is_file():
         raise QueryError(f"{seq_id}: its file {source} is gone; run `wtsj all-pairs` again")
-    if sha is not None and _sha256(source) != sha:
-        raise QueryError(f"{seq_id}: {source} changed since it was joined; run `wtsj all-pairs` again")
+    if sha is not None:
+        digest = file_sha256(source)
+        if digest is None:
+            raise QueryError(f"{seq_id}: its file {source} cannot be read")
+        if digest != sha:
+            raise QueryError(f"{seq_id}: {source} changed since it was joined; run `wtsj all-pairs` again")
     return source
 
 
-def _sha256(path: Path) -> str:
-    import hashlib
+def checked_sources(out, a: str, b: str, params, *, family: int | None = None,
+                    number: int | None = None) -> tuple[Path, Path]:
+    """Check a splice request and return the two source files.
 
-    digest = hashlib.sha256()
-    with open(path, "rb") as handle:
-        for chunk in iter(lambda: handle.read(_SHA_CHUNK), b""):
-            digest.update(chunk)
-    return digest.hexdigest()
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+    a, b : str
+        The sequences; they must differ and be library sequences under ``params``.
+    params : RunParams
+        The parameter set.
+    family, number : int, optional
+        At most one of them.
+
+    Returns
+    -------
+    tuple of Path
+        The files of ``a`` and ``b``, present and unchanged since they were joined.
+
+    Raises
+    ------
+    QueryError
+        The same sequence twice, both a family and a number, an unknown sequence, or a source
+        file missing or changed.
+    """
+    if a == b:
+        raise QueryError(f"splice needs two different sequences, got {a!r} twice")
+    if family is not None and number is not None:
+        raise QueryError("give a family or a connection number, not both")
+    library = library_ids(out, params)
+    for seq_id in (a, b):
+        check_sequence_id(out, seq_id, params, library)
+    return _source_file(out, a, params), _source_file(out, b, params)
 
 
 def plan_splice(out, a: str, b: str, params, *, family: int | None = None,
@@ -202,7 +230,7 @@ def plan_splice(out, a: str, b: str, params, *, family: int | None = None,
     family, number : int, optional
         As for :func:`choose_connection`.
     sources : tuple of Path, optional
-        The two source files, if already looked up and checked.
+        The two source files from :func:`checked_sources`, if the caller already has them.
     room_seconds : float, optional
         Time B should still play after the cut (the blend): the cut is the best one among the
         path's pairs that leave B that long, or the plain best cut if none does.
@@ -216,15 +244,8 @@ def plan_splice(out, a: str, b: str, params, *, family: int | None = None,
     QueryError
         Unknown sequences, no connection, or a source file missing or changed.
     """
-    if a == b:
-        raise QueryError(f"splice needs two different sequences, got {a!r} twice")
-    if family is not None and number is not None:
-        raise QueryError("give a family or a connection number, not both")
-    library = library_ids(out, params)
-    for seq_id in (a, b):
-        check_sequence_id(out, seq_id, params, library)
     if sources is None:
-        sources = (_source_file(out, a, params), _source_file(out, b, params))
+        sources = checked_sources(out, a, b, params, family=family, number=number)
     row = choose_connection(pair_rows(out, a, b, params), a, b, family, number)
     connection = tuple(int(row[c]) for c in ("a_start", "a_end", "b_start", "b_end"))
     features = load_features(out, [a, b], versions=params.library, runs=params.state.done_runs)
@@ -320,9 +341,7 @@ def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, 
         A source file that no longer parses.
     """
     params = resolve_run(out, eps, l, delta)
-    for seq_id in (a, b):
-        check_sequence_id(out, seq_id, params)
-    sources = tuple(_source_file(out, seq_id, params) for seq_id in (a, b))
+    sources = checked_sources(out, a, b, params, family=family, number=number)
     motion_a, motion_b = (read_channel_motion(path) for path in sources)
     b_rate = motion_b.frame_rate
     motion_b = resample_channels(motion_b, motion_a.frame_rate)  # the output plays at A's rate
