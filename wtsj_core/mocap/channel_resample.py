@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .channels import ChannelMotion
+from .channels import ChannelMotion, wrap_degrees
 from .frame_rate import check_frame_rate, resampled_frame_count
-from .quaternions import euler_angles, matrices_from_quaternions, quaternions_from_matrices, slerp
+from .quaternions import matrices_from_quaternions, quaternions_from_matrices, slerp
 
 
 def resample_channels(motion: ChannelMotion, frame_rate: float) -> ChannelMotion:
@@ -49,11 +49,9 @@ def resample_channels(motion: ChannelMotion, frame_rate: float) -> ChannelMotion
             continue
         if len(columns) == 3:
             q = slerp(quaternions_from_matrices(joint.rotations(before)), quaternions_from_matrices(joint.rotations(after)), w)
-            angles = np.rad2deg(euler_angles(matrices_from_quaternions(q), joint.axes))
-            near = before[:, columns]
-            values[:, columns] = near + (angles - near + 180.0) % 360.0 - 180.0
+            joint.set_rotations(values, matrices_from_quaternions(q), before)
         else:
-            step = (after[:, columns] - before[:, columns] + 180.0) % 360.0 - 180.0
+            step = wrap_degrees(after[:, columns] - before[:, columns])
             values[:, columns] = before[:, columns] + w[:, None] * step
     values[exact] = motion.values[nearest[exact]]
     return ChannelMotion(motion.rig, values, float(frame_rate), motion.source)

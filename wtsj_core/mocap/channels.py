@@ -16,6 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from .motion import Motion
+from .quaternions import euler_angles
 from .rotations import euler_rotations
 
 
@@ -57,6 +58,45 @@ class JointChannels:
         ndarray, shape (n_frames, 3, 3)
         """
         return euler_rotations(np.deg2rad(values[:, list(self.rotation)]), self.axes)
+
+    def set_rotations(self, values: np.ndarray, matrices: np.ndarray, reference: np.ndarray) -> None:
+        """Write rotations into ``values`` as this joint's angles, each within 180 degrees of ``reference``'s.
+
+        Either angle is the same rotation; the one nearest the reference frame's keeps curves
+        continuous for animation tools. The inverse of :meth:`rotations`.
+
+        Parameters
+        ----------
+        values : ndarray, shape (n_frames, n_columns)
+            Frame values, changed in place.
+        matrices : ndarray, shape (n_frames, 3, 3)
+            The joint's new channel rotations (three rotation channels).
+        reference : ndarray, shape (n_frames, n_columns)
+            Values whose angles the written ones stay near (e.g. the frames before the change).
+
+        Returns
+        -------
+        None
+        """
+        columns = list(self.rotation)
+        angles = np.rad2deg(euler_angles(matrices, self.axes))
+        near = reference[:, columns]
+        values[:, columns] = near + wrap_degrees(angles - near)
+
+
+def wrap_degrees(angles) -> np.ndarray:
+    """Angles in degrees brought into ``[-180, 180)``: the short way round.
+
+    Parameters
+    ----------
+    angles : array_like
+        Degrees.
+
+    Returns
+    -------
+    ndarray
+    """
+    return (np.asarray(angles, dtype=np.float64) + 180.0) % 360.0 - 180.0
 
 
 class Rig(Protocol):

@@ -27,8 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .channels import ChannelMotion, JointChannels
-from .quaternions import euler_angles, matrices_from_quaternions, quaternions_from_matrices, rotations_about, slerp
+from .channels import ChannelMotion, JointChannels, wrap_degrees
+from .quaternions import matrices_from_quaternions, quaternions_from_matrices, rotations_about, slerp
 from .frame_rate import SAME_RATE
 
 _FORMAT_NAMES = {"bvh": "BVH", "amc": "ASF/AMC"}
@@ -266,7 +266,7 @@ def align_root(a: ChannelMotion, b: ChannelMotion, cut_a: int, cut_b: int, *, an
     # World rotation P C M C^T -> turn @ it: M becomes C^T P^T turn P C M.
     c = joint.frame
     change = c.T @ np.swapaxes(frame, 1, 2) @ turn @ frame @ c
-    _set_rotations(values, joint, change @ joint.rotations(values), b.values)
+    joint.set_rotations(values, change @ joint.rotations(values), b.values)
     return values
 
 
@@ -327,17 +327,8 @@ def blend_offsets(joints: tuple[JointChannels, ...], seam: np.ndarray, tail: np.
             there = joint.rotations(tail[:1])[0]
             offset = quaternions_from_matrices(here @ there.T)
             partial = matrices_from_quaternions(slerp(np.array([1.0, 0.0, 0.0, 0.0]), offset, weights))
-            _set_rotations(rows, joint, partial @ joint.rotations(rows), original)
+            joint.set_rotations(rows, partial @ joint.rotations(rows), original)
         elif joint.rotation:
             columns = list(joint.rotation)
-            difference = (seam[columns] - tail[0, columns] + 180.0) % 360.0 - 180.0
+            difference = wrap_degrees(seam[columns] - tail[0, columns])
             rows[:, columns] += weights[:, None] * difference
-
-
-def _set_rotations(values: np.ndarray, joint: JointChannels, matrices: np.ndarray, reference: np.ndarray) -> None:
-    # Euler angles of the new rotations, each within 180 degrees of the reference frame's angle
-    # (the same rotation either way; it keeps curves continuous for animation tools).
-    columns = list(joint.rotation)
-    angles = np.rad2deg(euler_angles(matrices, joint.axes))
-    near = reference[: len(values), columns]
-    values[:, columns] = near + (angles - near + 180.0) % 360.0 - 180.0
