@@ -33,7 +33,7 @@ from wtsj_core import best_cut, best_path, l_eps_join  # noqa: E402
 from wtsj_core.mocap import (SpliceError, detect_up_axis, geometric_features, iter_library,  # noqa: E402
                              read_channel_motion, splice)
 from wtsj_core.mocap.body import body_point_indices  # noqa: E402
-from wtsj_core.mocap.splice import fade_blend_frames  # noqa: E402
+from wtsj_core.mocap.splice import fade_blend_frames, joint_speed  # noqa: E402
 
 EPS = 0.25
 
@@ -94,8 +94,7 @@ def main(argv=None) -> int:
         p, q = best_cut(P, Q, roomy if len(roomy) else path)
         anchors = body_point_indices(pos_a)
         up = "xyz".index(detect_up_axis(pos_a.positions, anchors["root"], anchors["head"]))
-        speeds = np.concatenate([np.linalg.norm(np.diff(m.positions, axis=0), axis=2).ravel() for m in (pos_a, pos_b)])
-        p99 = float(np.percentile(speeds, 99))
+        p99 = joint_speed(pos_a.positions, pos_b.positions)
         if q == B.n_frames - 1:
             ends += 1  # the cut is B's last frame: nothing of B would play
             continue
