@@ -14,6 +14,7 @@ import numpy as np
 from .block_pairs import block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
 from .matching import _squared_distance
+from .screened_distance import Screen, _screened_match, _squared_distance32
 from .summary import Summary
 
 
@@ -63,7 +64,34 @@ def _fill_region(P, Q, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, 
     return computed
 
 
-def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float) -> tuple[np.ndarray, int]:
+@numba.njit(cache=True)
+def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, sure, unsure,
+                          out):
+    # As _fill_region, each distance decided through the float32 screen: a branch-free pass per
+    # block pair, then the rare entries in the rounding band decided again exactly.
+    row0 = p_start[a0]
+    col0 = q_start[b0]
+    computed = 0
+    for a in range(a0, a1 + 1):
+        for b in range(b0, b1 + 1):
+            if not B[a, b]:
+                continue
+            in_band = 0
+            for i in range(p_start[a], p_end[a] + 1):
+                for j in range(q_start[b], q_end[b] + 1):
+                    value = _squared_distance32(P32, i, Q32, j)
+                    out[i - row0, j - col0] = np.uint8(value <= sure)
+                    in_band += (value > sure) & (value <= unsure)
+            if in_band:
+                for i in range(p_start[a], p_end[a] + 1):
+                    for j in range(q_start[b], q_end[b] + 1):
+                        out[i - row0, j - col0] = _screened_match(P, Q, P32, Q32, i, j, eps2, sure, unsure)
+            computed += (p_end[a] - p_start[a] + 1) * (q_end[b] - q_start[b] + 1)
+    return computed
+
+
+def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float,
+                  screen: Screen | None = None) -> tuple[np.ndarray, int]:
     """Build the exact frame-level matching matrix of one block region.
 
     Parameters
@@ -78,6 +106,9 @@ def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float) -> tupl
         Block region ``(a0, a1, b0, b1)``.
     eps : float
         Frame matching threshold.
+    screen : Screen, optional
+        :func:`wtsj_core.screened_distance.screen_pair` of ``P`` and ``Q``: distances are then
+        computed in float32 and only a rounding band in float64, with the same answer.
 
     Returns
     -------
@@ -87,7 +118,11 @@ def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float) -> tupl
     a0, a1, b0, b1 = (int(v) for v in region)
     shape = (sP.end[a1] - sP.start[a0] + 1, sQ.end[b1] - sQ.start[b0] + 1)
     out = np.zeros(shape, dtype=np.uint8)
-    computed = _fill_region(P, Q, sP.start, sP.end, sQ.start, sQ.end, B, a0, a1, b0, b1, eps * eps, out)
+    if screen is None:
+        computed = _fill_region(P, Q, sP.start, sP.end, sQ.start, sQ.end, B, a0, a1, b0, b1, eps * eps, out)
+    else:
+        computed = _fill_region_screened(P, Q, screen.P32, screen.Q32, sP.start, sP.end, sQ.start, sQ.end, B,
+                                         a0, a1, b0, b1, eps * eps, screen.sure, screen.unsure, out)
     return out, int(computed)
 
 

@@ -12,116 +12,85 @@ Pruning that keeps the answer exact (bounding the paper's O(r*m*n) re-expansion)
 - batches run in order of ``i + j`` and each node remembers one open node of an earlier batch that
   reached it; a later flood bit whose open node that one dominates is dropped there, because every
   connection it could still find is dominated by one of the earlier open node's connections.
+
+Within a batch, bit k is the k-th open node in row-major order, and two tables per batch give the
+bits of the open nodes whose row (column) exceeds any threshold, so each pruning test is a lookup
+and a mask, and the open nodes reaching a closed node come out of the label in row-major order.
 """
 from __future__ import annotations
 
 import numba
 import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
 
-from .growable import _append_row4
-from .reach import _is_closed, _reach_bounds, _startable_open_nodes
+from .reach import _reach_and_opens
 
 _BATCH = 64  # bits per label word: the most floods one sweep can carry
-_ONE = np.uint64(1)
 _ZERO = np.uint64(0)
 
 
 @numba.njit(cache=True)
-def _suffix_masks(values, order):
-    # masks[k] = bits of members at sorted positions >= k (members sorted by ``values`` via order).
-    nb = order.shape[0]
-    masks = np.zeros(nb + 1, dtype=np.uint64)
-    for k in range(nb - 1, -1, -1):
-        masks[k] = masks[k + 1] | (np.uint64(1) << np.uint64(order[k]))
-    return masks
+def _above_table(values, size, out):
+    # out[t + 1] = bits k with values[k] > t, for t = -1 .. size - 1.
+    nb = values.shape[0]
+    order = np.argsort(values)
+    mask = _ZERO
+    ptr = nb
+    for t in range(size - 1, -2, -1):
+        while ptr > 0 and values[order[ptr - 1]] > t:
+            ptr -= 1
+            mask |= np.uint64(1) << np.uint64(order[ptr])
+        out[t + 1] = mask
 
 
 @numba.njit(cache=True)
-def _members_above(sorted_values, masks, threshold):
-    # Bits of members whose value > threshold (binary search for the first such position).
-    lo = 0
-    hi = sorted_values.shape[0]
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if sorted_values[mid] > threshold:
-            hi = mid
-        else:
-            lo = mid + 1
-    return masks[lo]
-
-
-@numba.njit(cache=True)
-def _lowest_bit(x):
-    k = 0
-    while not (x >> np.uint64(k)) & np.uint64(1):
-        k += 1
-    return k
-
-
-@numba.njit(cache=True)
-def flood_region(A, l, batch=_BATCH):
-    """Flooding refinement (bit-parallel Alg. 2) of one region; the unchecked kernel of ``join_matrix``.
-
-    Parameters
-    ----------
-    A : numpy.ndarray
-        C-contiguous uint8 0/1 matching matrix of the region (not checked).
-    l : int
-        Minimum score, ``>= 1``.
-    batch : int
-        Open nodes flooded together (at most 64, one bit each).
-
-    Returns
-    -------
-    numpy.ndarray
-        ``(k, 4)`` int64 closed l-connections ``(p_start, p_end, q_start, q_end)`` in region
-        coordinates, a superset of the maximal ones (see :func:`wtsj_core.maximal_connections`).
-    """
+def _flood_into(A, l, batch, max_row, max_col, opens, out):
+    # The sweeps; returns the rows written to out, or -1 if out is too small. No array variable is
+    # reassigned in here: numba then keeps the loops tight.
     h, w = A.shape
-    max_row, max_col = _reach_bounds(A)
-    opens = _startable_open_nodes(A, l, max_row, max_col)
     n_open = opens.shape[0]
-    rep = np.full((h, w), -1, dtype=np.int32)
-    out = np.empty((16, 4), dtype=np.int64)
+    capacity = out.shape[0]
     n_out = 0
-    prev_lab = np.zeros(w + 1, dtype=np.uint64)
-    cur_lab = np.zeros(w + 1, dtype=np.uint64)
+    several = n_open > batch  # a node's earlier-batch open node only matters with several batches
+    rep = np.full((h, w) if several else (1, 1), -1, dtype=np.int32)
+    lab = np.zeros((2, w + 1), dtype=np.uint64)  # labels of the previous and the current row
+    cols = np.empty((2, w), dtype=np.int64)  # their labelled columns, in order
     seed_lab = np.zeros(w + 1, dtype=np.uint64)
-    prev_cols = np.empty(w, dtype=np.int64)
-    cur_cols = np.empty(w, dtype=np.int64)
     cand = np.empty(2 * w + batch + 2, dtype=np.int64)
+    rows_above = np.empty(h + 1, dtype=np.uint64)
+    cols_above = np.empty(w + 1, dtype=np.uint64)
+    bi = np.empty(batch, dtype=np.int64)
+    bj = np.empty(batch, dtype=np.int64)
+    member_keys = np.empty(batch, dtype=np.int64)
     for b0 in range(0, n_open, batch):
         nb = min(batch, n_open - b0)
-        bi = opens[b0 : b0 + nb, 0].copy()
-        bj = opens[b0 : b0 + nb, 1].copy()
-        by_i = np.argsort(bi)
-        by_j = np.argsort(bj)
-        sorted_i = bi[by_i]
-        sorted_j = bj[by_j]
-        above_i = _suffix_masks(bi, by_i)
-        above_j = _suffix_masks(bj, by_j)
-        max_bi = sorted_i[nb - 1]
-        max_bj = sorted_j[nb - 1]
-        by_rc = np.argsort(bi * w + bj)  # seeds row by row, and skyline order at closed nodes
+        # Bit k = k-th open node of the batch in row-major order.
+        for k in range(nb):
+            member_keys[k] = opens[b0 + k, 0] * w + opens[b0 + k, 1]
+        order = np.argsort(member_keys[:nb])
+        for k in range(nb):
+            bi[k] = opens[b0 + order[k], 0]
+            bj[k] = opens[b0 + order[k], 1]
+        _above_table(bi[:nb], h, rows_above)
+        _above_table(bj[:nb], w, cols_above)
         seed_ptr = 0
         n_prev = 0
-        row = bi[by_rc[0]]
+        prev = 0
+        row = bi[0]
         while row < h:
+            cur = 1 - prev
             # Seeds of this row, in column order.
-            n_seed = 0
             seed_first = seed_ptr
-            while seed_ptr < nb and bi[by_rc[seed_ptr]] == row:
-                k = by_rc[seed_ptr]
-                seed_lab[bj[k]] |= np.uint64(1) << np.uint64(k)
+            while seed_ptr < nb and bi[seed_ptr] == row:
+                seed_lab[bj[seed_ptr]] |= np.uint64(1) << np.uint64(seed_ptr)
                 seed_ptr += 1
-                n_seed += 1
             # Candidate columns: up / up-right successors of the previous row, and seeds; sorted.
             n_cand = 0
             p = 0
             s = seed_first
             while p < 2 * n_prev or s < seed_ptr:
-                from_prev = prev_cols[p // 2] + (p % 2) if p < 2 * n_prev else w + 1
-                from_seed = bj[by_rc[s]] if s < seed_ptr else w + 1
+                from_prev = cols[prev, p // 2] + (p % 2) if p < 2 * n_prev else w + 1
+                from_seed = bj[s] if s < seed_ptr else w + 1
                 if from_prev <= from_seed:
                     cand[n_cand] = from_prev
                     p += 1
@@ -146,50 +115,81 @@ def flood_region(A, l, batch=_BATCH):
                     c = cand[ptr]
                     if c >= w or not A[row, c]:
                         continue
-                x = left | prev_lab[c] | seed_lab[c]
+                x = left | lab[prev, c] | seed_lab[c]
                 if c > 0:
-                    x |= prev_lab[c - 1]
+                    x |= lab[prev, c - 1]
                 if x != _ZERO:
-                    reach_i = max_row[row, c] - l + 1
-                    reach_j = max_col[row, c] - l + 1
-                    if reach_i < max_bi:
-                        x &= ~_members_above(sorted_i, above_i, reach_i)
-                    if reach_j < max_bj:
-                        x &= ~_members_above(sorted_j, above_j, reach_j)
-                    r = rep[row, c]
-                    if r >= 0 and x != _ZERO:
-                        ri = opens[r, 0]
-                        rj = opens[r, 1]
-                        if ri <= max_bi and rj <= max_bj:
-                            x &= ~(_members_above(sorted_i, above_i, ri - 1) & _members_above(sorted_j, above_j, rj - 1))
+                    # Drop floods whose open node this node cannot carry to score l.
+                    x &= ~(rows_above[max(max_row[row, c] - l + 1, -1) + 1]
+                           | cols_above[max(max_col[row, c] - l + 1, -1) + 1])
+                    if several and x != _ZERO:
+                        r = rep[row, c]
+                        if r >= 0:
+                            x &= ~(rows_above[opens[r, 0]] & cols_above[opens[r, 1]])
+                        else:
+                            rep[row, c] = b0 + order[trailing_zeros(x)]
                 if x != _ZERO:
-                    cur_lab[c] = x
-                    cur_cols[n_cur] = c
+                    lab[cur, c] = x
+                    cols[cur, n_cur] = c
                     n_cur += 1
-                    if rep[row, c] < 0:
-                        rep[row, c] = b0 + _lowest_bit(x)
-                    if _is_closed(A, row, c):
+                    if max_row[row, c] == row and max_col[row, c] == c:
+                        # A closed node: the surviving floods all reach score l here (the reach
+                        # test above); their open nodes in row-major order, skyline kept.
                         min_j = w
-                        for t in range(nb):
-                            k = by_rc[t]
-                            if (x >> np.uint64(k)) & _ONE and bj[k] < min_j:
+                        y = x
+                        while y != _ZERO:
+                            k = trailing_zeros(y)
+                            y &= y - np.uint64(1)
+                            if bj[k] < min_j:
                                 min_j = bj[k]
-                                if min(row - bi[k], c - bj[k]) + 1 >= l:
-                                    out = _append_row4(out, n_out, bi[k], row, bj[k], c)
-                                    n_out += 1
+                                if n_out == capacity:
+                                    return -1
+                                out[n_out, 0] = bi[k]
+                                out[n_out, 1] = row
+                                out[n_out, 2] = bj[k]
+                                out[n_out, 3] = c
+                                n_out += 1
                 left = x
             for t in range(n_prev):
-                prev_lab[prev_cols[t]] = _ZERO
+                lab[prev, cols[prev, t]] = _ZERO
             for t in range(seed_first, seed_ptr):
-                seed_lab[bj[by_rc[t]]] = _ZERO
-            prev_lab, cur_lab = cur_lab, prev_lab
-            prev_cols, cur_cols = cur_cols, prev_cols
+                seed_lab[bj[t]] = _ZERO
+            prev = cur
             n_prev = n_cur
             row += 1
             if n_prev == 0:
                 if seed_ptr == nb:
                     break
-                row = bi[by_rc[seed_ptr]]
+                row = bi[seed_ptr]
         for t in range(n_prev):
-            prev_lab[prev_cols[t]] = _ZERO
-    return out[:n_out].copy()
+            lab[prev, cols[prev, t]] = _ZERO
+    return n_out
+
+
+@numba.njit(cache=True)
+def flood_region(A, l, batch=_BATCH):
+    """Flooding refinement (bit-parallel Alg. 2) of one region; the unchecked kernel of ``join_matrix``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        C-contiguous uint8 0/1 matching matrix of the region (not checked).
+    l : int
+        Minimum score, ``>= 1``.
+    batch : int
+        Open nodes flooded together (at most 64, one bit each).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k, 4)`` int64 closed l-connections ``(p_start, p_end, q_start, q_end)`` in region
+        coordinates, a superset of the maximal ones (see :func:`wtsj_core.maximal_connections`).
+    """
+    max_row, max_col, opens = _reach_and_opens(A, l)
+    capacity = 4096 + 16 * opens.shape[0]  # rarely exceeded: a retry re-runs the sweeps
+    while True:
+        out = np.empty((capacity, 4), dtype=np.int64)
+        n_out = _flood_into(A, l, batch, max_row, max_col, opens, out)
+        if n_out >= 0:
+            return out[:n_out].copy()
+        capacity *= 4

@@ -15,7 +15,8 @@ from .connection import Connection, connections_from_array
 from .filtering import _candidate_regions, _sorted_regions, whole_matrix_region
 from .flooding import flood_region
 from .matching import matching_matrix_trusted
-from .maximal import maximal_connections
+from .screened_distance import screen_pair
+from .maximal import maximal_rows
 from .skywave import skywave_region
 from .stats import JoinStats
 from .summary import Summary, check_summary, summarize
@@ -82,7 +83,7 @@ def refine_regions(M: np.ndarray, regions: np.ndarray, l: int, method: str = "fl
             continue
         rows = kernel(np.ascontiguousarray(M[r0 : r1 + 1, c0 : c1 + 1]), l)
         if rows.shape[0]:
-            found.append(maximal_connections(rows) + np.array([r0, r0, c0, c0], dtype=np.int64))
+            found.append(maximal_rows(rows) + np.array([r0, r0, c0, c0], dtype=np.int64))
     return np.concatenate(found)
 
 
@@ -232,9 +233,10 @@ def _join_blockwise(P, Q, sP: Summary, sQ: Summary, eps, l, method, use_filter, 
     stats.seconds["matrix"] += t1 - t0
     stats.seconds["filter"] += perf_counter() - t1
     found = [_EMPTY]
+    screen = screen_pair(P, Q, eps) if len(regions) else None
     for region in regions:
         t2 = perf_counter()
-        M, computed = region_matrix(P, Q, sP, sQ, B, region, eps)
+        M, computed = region_matrix(P, Q, sP, sQ, B, region, eps, screen)
         stats.seconds["matrix"] += perf_counter() - t2
         stats.distances_computed += computed
         if computed:

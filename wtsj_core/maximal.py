@@ -75,6 +75,81 @@ def maximal_pairwise(rows):
     return keep
 
 
+# Regions up to 2**_KEY_BITS frames a side pack a row and its size into one sort key.
+_KEY_BITS = 12
+
+
+@numba.njit(cache=True)
+def _maximal_by_size(rows, budget):
+    # Rows sorted by size (p_end - p_start + q_end - q_start) descending: a dominator is at least as
+    # large, so it comes first and each row need only be compared with the kept rows before it.
+    # The kept row that last dominated something is tried first (neighbouring rows tend to share a
+    # dominator). Returns (kept rows, True), or (anything, False) once more than ``budget``
+    # comparisons were needed, for the caller to use the Fenwick sweep instead.
+    k = rows.shape[0]
+    keys = np.empty(k, dtype=np.int64)
+    big = (1 << (_KEY_BITS + 1)) - 1
+    for t in range(k):
+        size = rows[t, 1] - rows[t, 0] + rows[t, 3] - rows[t, 2]
+        keys[t] = (((big - size) << (4 * _KEY_BITS)) | (rows[t, 0] << (3 * _KEY_BITS))
+                   | (rows[t, 2] << (2 * _KEY_BITS)) | (rows[t, 1] << _KEY_BITS) | rows[t, 3])
+    keys.sort()
+    mask = (1 << _KEY_BITS) - 1
+    kept = np.empty((k, 4), dtype=np.int64)
+    n_kept = 0
+    last_hit = 0
+    spent = 0
+    for t in range(k):
+        key = keys[t]
+        if t > 0 and key == keys[t - 1]:
+            continue  # a duplicate
+        p_start = (key >> (3 * _KEY_BITS)) & mask
+        q_start = (key >> (2 * _KEY_BITS)) & mask
+        p_end = (key >> _KEY_BITS) & mask
+        q_end = key & mask
+        dominated = False
+        for step in range(n_kept):
+            s = last_hit + step
+            if s >= n_kept:
+                s -= n_kept
+            if (kept[s, 0] <= p_start and kept[s, 2] <= q_start
+                    and kept[s, 1] >= p_end and kept[s, 3] >= q_end):
+                dominated = True
+                last_hit = s
+                spent += step + 1
+                break
+        if not dominated:
+            spent += n_kept
+            kept[n_kept, 0] = p_start
+            kept[n_kept, 1] = p_end
+            kept[n_kept, 2] = q_start
+            kept[n_kept, 3] = q_end
+            n_kept += 1
+        if spent > budget:
+            return kept[:0].copy(), False
+    return kept[:n_kept].copy(), True
+
+
+def maximal_rows(rows: np.ndarray) -> np.ndarray:
+    """Keep the connections no other one dominates, in no particular order (the join's fast path).
+
+    Parameters
+    ----------
+    rows : numpy.ndarray
+        ``(k, 4)`` int64 ``(p_start, p_end, q_start, q_end)``, non-negative; duplicates allowed.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(r, 4)`` int64, the same rows as :func:`maximal_connections`, possibly in another order.
+    """
+    if rows.shape[0] and rows.min() >= 0 and rows.max() < (1 << _KEY_BITS):
+        kept, done = _maximal_by_size(np.ascontiguousarray(rows, dtype=np.int64), 64 * rows.shape[0] + (1 << 16))
+        if done:
+            return kept
+    return maximal_connections(rows)
+
+
 def maximal_connections(rows) -> np.ndarray:
     """Keep the connections that no other connection dominates.
 

@@ -1,0 +1,132 @@
+"""Frame matching decided by a float32 distance, exactly: a rounding band is re-decided in float64.
+
+The exact rule is the float64 squared distance summed in feature order, compared with ``eps**2``
+(:func:`wtsj_core.matching._squared_distance`). The screen computes the squared distance of
+float32 copies (features padded with zeros to a multiple of 16 so the compiler vectorises the sum
+in any order) and bounds its error:
+
+- converting both frames and subtracting moves the difference vector by at most
+  ``E = 2.01 * 2**-24 * (|p| + |q|)`` (plus an underflow term), so the true distance is within
+  ``E`` of the distance of the rounded vectors;
+- summing ``d`` squares in float32, in any order, errs by at most ``gamma = (d + 1) * 2**-24``
+  relative (plus an underflow term).
+
+With the largest frame norms of the two sequences this gives two thresholds: a float32 value at or
+below ``sure`` is a match, one above ``unsure`` is not, and only values in between are summed
+again exactly. Both thresholds keep a relative margin of 1e-9 from ``eps``, far above float64
+rounding, so the screen and the exact rule never disagree.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from .matching import FLOAT32_SAFE_MAGNITUDE, _squared_distance
+
+_UNIT = 2.0**-24
+_MARGIN = 1e-9
+_LANES = 16
+
+
+@dataclass(frozen=True)
+class Screen:
+    """Float32 copies of two sequences and the thresholds that decide their distances exactly.
+
+    Attributes
+    ----------
+    P32, Q32 : numpy.ndarray
+        ``(m, d')`` and ``(n, d')`` float32 frames, features zero-padded to ``d'``.
+    sure : float
+        Float32 squared distances ``<= sure`` are matches (``-1`` when none is sure).
+    unsure : float
+        Float32 squared distances ``> unsure`` are not; the rest are re-decided exactly.
+    """
+
+    P32: np.ndarray
+    Q32: np.ndarray
+    sure: float
+    unsure: float
+
+
+def float32_frames(P: np.ndarray) -> np.ndarray:
+    """Return ``P`` as C-contiguous float32 with its features zero-padded to a multiple of 16."""
+    m, d = P.shape
+    out = np.zeros((m, -(-d // _LANES) * _LANES), dtype=np.float32)
+    out[:, :d] = P
+    return out
+
+
+def screen_thresholds(dim: int, norm_p: float, norm_q: float, eps: float) -> tuple[float, float]:
+    """Return ``(sure, unsure)`` for frames of ``dim`` features with norms up to ``norm_p``, ``norm_q``.
+
+    Parameters
+    ----------
+    dim : int
+        Features per frame (zero padding adds nothing to a distance or its error).
+    norm_p, norm_q : float
+        Largest Euclidean norm of a frame of each sequence.
+    eps : float
+        Matching threshold.
+
+    Returns
+    -------
+    tuple of float
+        Float32 squared distances ``<= sure`` match, ``> unsure`` do not.
+    """
+    shift = 2.01 * _UNIT * (norm_p + norm_q) + np.sqrt(dim) * 2.0**-140
+    gamma = 1.01 * (dim + 1) * _UNIT
+    tiny = dim * 2.0**-140
+    low = eps * (1.0 - _MARGIN) - shift
+    sure = low * low * (1.0 - gamma) - tiny if low > 0 else -1.0
+    high = eps * (1.0 + _MARGIN) + shift
+    unsure = high * high * (1.0 + gamma) + tiny
+    return float(sure), float(unsure)
+
+
+def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float, P32=None, Q32=None) -> Screen | None:
+    """Prepare the float32 screen of two checked sequences, or None where float32 could overflow.
+
+    Parameters
+    ----------
+    P, Q : numpy.ndarray
+        ``(m, d)`` and ``(n, d)`` checked float64 frames.
+    eps : float
+        Matching threshold.
+    P32, Q32 : numpy.ndarray, optional
+        Their :func:`float32_frames`, if already made.
+
+    Returns
+    -------
+    Screen or None
+        None when a value exceeds :data:`wtsj_core.matching.FLOAT32_SAFE_MAGNITUDE`; the caller
+        then decides every distance in float64.
+    """
+    if max(np.abs(P).max(), np.abs(Q).max()) > FLOAT32_SAFE_MAGNITUDE:
+        return None
+    norm_p = float(np.sqrt(np.einsum("ij,ij->i", P, P).max()))
+    norm_q = float(np.sqrt(np.einsum("ij,ij->i", Q, Q).max()))
+    sure, unsure = screen_thresholds(P.shape[1], norm_p, norm_q, eps)
+    return Screen(float32_frames(P) if P32 is None else P32, float32_frames(Q) if Q32 is None else Q32,
+                  sure, unsure)
+
+
+@numba.njit(cache=True, fastmath=True)
+def _squared_distance32(P32, i, Q32, j):
+    total = np.float32(0.0)
+    for k in range(P32.shape[1]):
+        diff = P32[i, k] - Q32[j, k]
+        total += diff * diff
+    return total
+
+
+@numba.njit(cache=True)
+def _screened_match(P, Q, P32, Q32, i, j, eps2, sure, unsure):
+    # 1 if frames i of P and j of Q match under the exact rule, else 0.
+    value = _squared_distance32(P32, i, Q32, j)
+    if value <= sure:
+        return np.uint8(1)
+    if value > unsure:
+        return np.uint8(0)
+    return np.uint8(1) if _squared_distance(P, i, Q, j) <= eps2 else np.uint8(0)
