@@ -14,7 +14,7 @@ import numpy as np
 from .block_pairs import block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
 from .matching import _squared_distance
-from .screened_distance import Screen, _screened_match, _squared_distance32
+from .screened_distance import Screen, _distances32, _screened_match
 from .summary import Summary
 
 
@@ -67,26 +67,30 @@ def _fill_region(P, Q, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, 
 @numba.njit(cache=True)
 def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, sure, unsure,
                           out):
-    # As _fill_region, each distance decided through the float32 screen: a branch-free pass per
-    # block pair, then the rare entries in the rounding band decided again exactly.
+    # As _fill_region, each distance decided through the float32 screen: one frame of P against a
+    # block of Q at a time into a buffer, then the rare entries in the rounding band decided again.
     row0 = p_start[a0]
     col0 = q_start[b0]
     computed = 0
+    values = np.empty(Q32.shape[0], dtype=np.float32)
     for a in range(a0, a1 + 1):
         for b in range(b0, b1 + 1):
             if not B[a, b]:
                 continue
+            j0 = q_start[b]
+            j1 = q_end[b]
             in_band = 0
             for i in range(p_start[a], p_end[a] + 1):
-                for j in range(q_start[b], q_end[b] + 1):
-                    value = _squared_distance32(P32, i, Q32, j)
+                _distances32(P32, i, Q32, j0, j1, values)
+                for j in range(j0, j1 + 1):
+                    value = values[j - j0]
                     out[i - row0, j - col0] = np.uint8(value <= sure)
                     in_band += (value > sure) & (value <= unsure)
             if in_band:
                 for i in range(p_start[a], p_end[a] + 1):
-                    for j in range(q_start[b], q_end[b] + 1):
+                    for j in range(j0, j1 + 1):
                         out[i - row0, j - col0] = _screened_match(P, Q, P32, Q32, i, j, eps2, sure, unsure)
-            computed += (p_end[a] - p_start[a] + 1) * (q_end[b] - q_start[b] + 1)
+            computed += (p_end[a] - p_start[a] + 1) * (j1 - j0 + 1)
     return computed
 
 

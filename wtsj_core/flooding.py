@@ -1,8 +1,9 @@
 """Flooding refinement (paper Alg. 2), bit-parallel: 64 floods share one sweep.
 
 Each startable open node gets one bit of a 64-bit label; a batch of 64 open nodes floods the
-matrix together row by row, touching only reached nodes (a node's label is the OR of the labels of
-its reached direct predecessors, the paper's labelling matrix E generalised to a bit set). At a
+matrix together row by row, each row scanned only between the first and the last column a label can
+enter (a node's label is the OR of the labels of its reached direct predecessors, the paper's
+labelling matrix E generalised to a bit set). At a
 closed node the set bits are the open nodes that reach it; they become closed l-connections.
 
 Pruning that keeps the answer exact (bounding the paper's O(r*m*n) re-expansion):
@@ -23,7 +24,7 @@ import numba
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from .reach import _reach_and_opens
+from .reach import _reach_opens_nodes
 
 _BATCH = 64  # bits per label word: the most floods one sweep can carry
 _ZERO = np.uint64(0)
@@ -53,10 +54,8 @@ def _flood_into(A, l, batch, max_row, max_col, opens, out):
     n_out = 0
     several = n_open > batch  # a node's earlier-batch open node only matters with several batches
     rep = np.full((h, w) if several else (1, 1), -1, dtype=np.int32)
-    lab = np.zeros((2, w + 1), dtype=np.uint64)  # labels of the previous and the current row
-    cols = np.empty((2, w), dtype=np.int64)  # their labelled columns, in order
-    seed_lab = np.zeros(w + 1, dtype=np.uint64)
-    cand = np.empty(2 * w + batch + 2, dtype=np.int64)
+    lab = np.zeros((2, w + 2), dtype=np.uint64)  # labels of the previous and current row (column c at c + 1)
+    seed_lab = np.zeros(w + 2, dtype=np.uint64)
     rows_above = np.empty(h + 1, dtype=np.uint64)
     cols_above = np.empty(w + 1, dtype=np.uint64)
     bi = np.empty(batch, dtype=np.int64)
@@ -74,95 +73,82 @@ def _flood_into(A, l, batch, max_row, max_col, opens, out):
         _above_table(bi[:nb], h, rows_above)
         _above_table(bj[:nb], w, cols_above)
         seed_ptr = 0
-        n_prev = 0
+        lo = w
+        hi = -1
         prev = 0
         row = bi[0]
         while row < h:
             cur = 1 - prev
-            # Seeds of this row, in column order.
+            # Seeds of this row.
             seed_first = seed_ptr
             while seed_ptr < nb and bi[seed_ptr] == row:
-                seed_lab[bj[seed_ptr]] |= np.uint64(1) << np.uint64(seed_ptr)
+                seed_lab[bj[seed_ptr] + 1] |= np.uint64(1) << np.uint64(seed_ptr)
                 seed_ptr += 1
-            # Candidate columns: up / up-right successors of the previous row, and seeds; sorted.
-            n_cand = 0
-            p = 0
-            s = seed_first
-            while p < 2 * n_prev or s < seed_ptr:
-                from_prev = cols[prev, p // 2] + (p % 2) if p < 2 * n_prev else w + 1
-                from_seed = bj[s] if s < seed_ptr else w + 1
-                if from_prev <= from_seed:
-                    cand[n_cand] = from_prev
-                    p += 1
-                else:
-                    cand[n_cand] = from_seed
-                    s += 1
-                n_cand += 1
-            # Walk the row left to right, following horizontal chains from labelled nodes.
-            n_cur = 0
-            ptr = 0
-            c = -1
+            first = lo
+            bound = hi + 1
+            if seed_ptr > seed_first:
+                first = min(first, bj[seed_first])
+                bound = max(bound, bj[seed_ptr - 1])
+            # Scan the row from the first column any label can enter to where the last chain ends.
+            new_lo = w
+            new_hi = -1
             left = _ZERO
-            while True:
-                if left != _ZERO and c + 1 < w and A[row, c + 1]:
-                    c = c + 1
-                else:
-                    left = _ZERO
-                    while ptr < n_cand and cand[ptr] <= c:
-                        ptr += 1
-                    if ptr == n_cand:
-                        break
-                    c = cand[ptr]
-                    if c >= w or not A[row, c]:
-                        continue
-                x = left | lab[prev, c] | seed_lab[c]
-                if c > 0:
-                    x |= lab[prev, c - 1]
+            c = first
+            a_row = A[row]
+            mr_row = max_row[row]
+            mc_row = max_col[row]
+            while c < w and (c <= bound or left != _ZERO):
+                x = lab[prev, c + 1] | lab[prev, c] | left | seed_lab[c + 1]
+                if a_row[c] == 0:
+                    x = _ZERO
                 if x != _ZERO:
                     # Drop floods whose open node this node cannot carry to score l.
-                    x &= ~(rows_above[max(max_row[row, c] - l + 1, -1) + 1]
-                           | cols_above[max(max_col[row, c] - l + 1, -1) + 1])
+                    x &= ~(rows_above[max(mr_row[c] - l + 1, -1) + 1]
+                           | cols_above[max(mc_row[c] - l + 1, -1) + 1])
                     if several and x != _ZERO:
                         r = rep[row, c]
                         if r >= 0:
                             x &= ~(rows_above[opens[r, 0]] & cols_above[opens[r, 1]])
                         else:
                             rep[row, c] = b0 + order[trailing_zeros(x)]
-                if x != _ZERO:
-                    lab[cur, c] = x
-                    cols[cur, n_cur] = c
-                    n_cur += 1
-                    if max_row[row, c] == row and max_col[row, c] == c:
-                        # A closed node: the surviving floods all reach score l here (the reach
-                        # test above); their open nodes in row-major order, skyline kept.
-                        min_j = w
-                        y = x
-                        while y != _ZERO:
-                            k = trailing_zeros(y)
-                            y &= y - np.uint64(1)
-                            if bj[k] < min_j:
-                                min_j = bj[k]
-                                if n_out == capacity:
-                                    return -1
-                                out[n_out, 0] = bi[k]
-                                out[n_out, 1] = row
-                                out[n_out, 2] = bj[k]
-                                out[n_out, 3] = c
-                                n_out += 1
+                    if x != _ZERO:
+                        if new_lo == w:
+                            new_lo = c
+                        new_hi = c
+                        if mr_row[c] == row and mc_row[c] == c:
+                            # A closed node: the surviving floods all reach score l here (the reach
+                            # test above); their open nodes in row-major order, skyline kept.
+                            min_j = w
+                            y = x
+                            while y != _ZERO:
+                                k = trailing_zeros(y)
+                                y &= y - np.uint64(1)
+                                if bj[k] < min_j:
+                                    min_j = bj[k]
+                                    if n_out == capacity:
+                                        return -1
+                                    out[n_out, 0] = bi[k]
+                                    out[n_out, 1] = row
+                                    out[n_out, 2] = bj[k]
+                                    out[n_out, 3] = c
+                                    n_out += 1
+                lab[cur, c + 1] = x
                 left = x
-            for t in range(n_prev):
-                lab[prev, cols[prev, t]] = _ZERO
+                c += 1
+            for t in range(lo, hi + 1):
+                lab[prev, t + 1] = _ZERO
             for t in range(seed_first, seed_ptr):
-                seed_lab[bj[t]] = _ZERO
+                seed_lab[bj[t] + 1] = _ZERO
             prev = cur
-            n_prev = n_cur
+            lo = new_lo
+            hi = new_hi
             row += 1
-            if n_prev == 0:
+            if hi < 0:
                 if seed_ptr == nb:
                     break
                 row = bi[seed_ptr]
-        for t in range(n_prev):
-            lab[prev, cols[prev, t]] = _ZERO
+        for t in range(lo, hi + 1):
+            lab[prev, t + 1] = _ZERO
     return n_out
 
 
@@ -185,11 +171,17 @@ def flood_region(A, l, batch=_BATCH):
         ``(k, 4)`` int64 closed l-connections ``(p_start, p_end, q_start, q_end)`` in region
         coordinates, a superset of the maximal ones (see :func:`wtsj_core.maximal_connections`).
     """
-    max_row, max_col, opens = _reach_and_opens(A, l)
+    return flood_region_counted(A, l, batch)[0]
+
+
+@numba.njit(cache=True)
+def flood_region_counted(A, l, batch=_BATCH):
+    """:func:`flood_region`, also returning the region's node count: ``(rows, nodes)``."""
+    max_row, max_col, opens, nodes = _reach_opens_nodes(A, l)
     capacity = 4096 + 16 * opens.shape[0]  # rarely exceeded: a retry re-runs the sweeps
     while True:
         out = np.empty((capacity, 4), dtype=np.int64)
         n_out = _flood_into(A, l, batch, max_row, max_col, opens, out)
         if n_out >= 0:
-            return out[:n_out].copy()
+            return out[:n_out].copy(), nodes
         capacity *= 4

@@ -8,12 +8,13 @@ from __future__ import annotations
 
 from time import perf_counter
 
+import numba
 import numpy as np
 
 from .blockwise import block_matching_matrix, block_regions, region_matrix
 from .connection import Connection, connections_from_array
 from .filtering import _candidate_regions, _sorted_regions, whole_matrix_region
-from .flooding import flood_region
+from .flooding import flood_region, flood_region_counted
 from .matching import matching_matrix_trusted
 from .screened_distance import screen_pair
 from .maximal import maximal_rows
@@ -76,27 +77,50 @@ def refine_regions(M: np.ndarray, regions: np.ndarray, l: int, method: str = "fl
     numpy.ndarray
         ``(k, 4)`` int64 rows ``(p_start, p_end, q_start, q_end)`` (not sorted across regions).
     """
+    return _refine_counted(M, regions, l, method)[0]
+
+
+def _refine_counted(M: np.ndarray, regions: np.ndarray, l: int, method: str) -> tuple[np.ndarray, int]:
+    # refine_regions, plus the nodes of all regions (the flood counts them in its reach pass).
     kernel = _check_method(method)
     found = [_EMPTY]
-    for r0, r1, c0, c1 in regions:
+    nodes = 0
+    for region in regions:
+        r0, r1, c0, c1 = region
         if r1 - r0 + 1 < l or c1 - c0 + 1 < l:
+            nodes += _count_nodes(M, region[None, :])
             continue
-        rows = kernel(np.ascontiguousarray(M[r0 : r1 + 1, c0 : c1 + 1]), l)
+        A = np.ascontiguousarray(M[r0 : r1 + 1, c0 : c1 + 1])
+        if kernel is flood_region:
+            rows, region_nodes = flood_region_counted(A, l)
+        else:
+            rows, region_nodes = kernel(A, l), _count_nodes(A, np.array([[0, r1 - r0, 0, c1 - c0]]))
+        nodes += region_nodes
         if rows.shape[0]:
             found.append(maximal_rows(rows) + np.array([r0, r0, c0, c0], dtype=np.int64))
-    return np.concatenate(found)
+    return np.concatenate(found), nodes
+
+
+@numba.njit(cache=True)
+def _count_nodes(M, regions):
+    total = 0
+    for k in range(regions.shape[0]):
+        for i in range(regions[k, 0], regions[k, 1] + 1):
+            for j in range(regions[k, 2], regions[k, 3] + 1):
+                total += M[i, j]
+    return total
 
 
 def _join_frames(M, l, method, use_filter, stats, offset=(0, 0)) -> np.ndarray:
     t0 = perf_counter()
     regions = find_regions(M, l, use_filter)
     t1 = perf_counter()
-    rows = refine_regions(M, regions, l, method)
+    rows, nodes = _refine_counted(M, regions, l, method)
     t2 = perf_counter()
     stats.seconds["filter"] += t1 - t0
     stats.seconds["refine"] += t2 - t1
     stats.regions += len(regions)
-    stats.nodes += int(sum(M[r0 : r1 + 1, c0 : c1 + 1].sum(dtype=np.int64) for r0, r1, c0, c1 in regions))
+    stats.nodes += nodes
     return rows + np.array([offset[0], offset[0], offset[1], offset[1]], dtype=np.int64)
 
 

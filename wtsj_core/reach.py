@@ -40,18 +40,34 @@ def _reach_bounds(A):
 def _reach_and_opens(A, l):
     """Reach bounds of every node and the open nodes that can start an l-connection.
 
-    Returns ``(max_row, max_col, opens)``: ``(h + 1, w + 1)`` int32 bounds (-1 off the nodes and on
-    the padding row and column) and ``(k, 2)`` int64 open nodes sorted by ``(i + j, i)``, as
-    :func:`_startable_open_nodes` returns them.
+    Returns ``(max_row, max_col, opens)`` of :func:`_reach_opens_nodes`.
+    """
+    max_row, max_col, opens, _ = _reach_opens_nodes(A, l)
+    return max_row, max_col, opens
+
+
+@numba.njit(cache=True)
+def _reach_opens_nodes(A, l):
+    """One backward pass: reach bounds, startable open nodes and the node count of a region.
+
+    Returns ``(max_row, max_col, opens, nodes)``: ``(h + 1, w + 1)`` int32 bounds (-1 off the
+    nodes and on the padding row and column), ``(k, 2)`` int64 open nodes that can start an
+    l-connection sorted by ``(i + j, i)`` as :func:`_startable_open_nodes` returns them, and the
+    number of nodes.
     """
     h, w = A.shape
     max_row = np.empty((h + 1, w + 1), dtype=np.int32)
     max_col = np.empty((h + 1, w + 1), dtype=np.int32)
     max_row[h, :] = -1
     max_col[h, :] = -1
-    # Branch-free: off-node entries are -1, so a node's bound is the max over all three successors;
-    # the right neighbour's bound is carried in a local, not re-read from memory.
+    # An open node has no left neighbour, so a row holds at most (w + 1) // 2 of them; the buffer
+    # is only virtual memory until written.
+    found = np.empty((max(0, h - l + 1) * ((max(0, w - l + 1) + 1) // 2), 2), dtype=np.int64)
+    count = 0
+    nodes = 0
     for i in range(h - 1, -1, -1):
+        # Branch-free: off-node entries are -1, so a node's bound is the max over all three
+        # successors; the right neighbour's bound is carried in a local, not re-read from memory.
         max_row[i, w] = -1
         max_col[i, w] = -1
         row_i = np.int32(i)
@@ -65,27 +81,20 @@ def _reach_and_opens(A, l):
             best_i = max(max(row_i, down_r), max(diag_r, right_r))
             best_j = max(max(np.int32(j), down_c), max(diag_c, right_c))
             on = A[i, j] != 0
+            nodes += on
             right_r = best_i if on else np.int32(-1)
             right_c = best_j if on else np.int32(-1)
             max_row[i, j] = right_r
             max_col[i, j] = right_c
             diag_r = down_r
             diag_c = down_c
-    count = 0
-    for i in range(max(0, h - l + 1)):
-        for j in range(max(0, w - l + 1)):
-            if max_row[i, j] >= i + l - 1 and max_col[i, j] >= j + l - 1 and _is_open(A, i, j):
-                count += 1
-    found = np.empty((count, 2), dtype=np.int64)
-    k = 0
-    for i in range(max(0, h - l + 1)):
-        if k == count:
-            break
-        for j in range(max(0, w - l + 1)):
-            if max_row[i, j] >= i + l - 1 and max_col[i, j] >= j + l - 1 and _is_open(A, i, j):
-                found[k, 0] = i
-                found[k, 1] = j
-                k += 1
+        if i <= h - l:
+            reach_row = i + l - 1
+            for j in range(w - l + 1):
+                if max_row[i, j] >= reach_row and max_col[i, j] >= j + l - 1 and _is_open(A, i, j):
+                    found[count, 0] = i
+                    found[count, 1] = j
+                    count += 1
     keys = np.empty(count, dtype=np.int64)
     for k in range(count):
         keys[k] = (found[k, 0] + found[k, 1]) * h + found[k, 0]
@@ -94,7 +103,7 @@ def _reach_and_opens(A, l):
     for k in range(count):
         opens[k, 0] = found[order[k], 0]
         opens[k, 1] = found[order[k], 1]
-    return max_row, max_col, opens
+    return max_row, max_col, opens, nodes
 
 
 @numba.njit(cache=True)

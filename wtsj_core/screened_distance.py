@@ -50,12 +50,33 @@ class Screen:
     unsure: float
 
 
+@numba.njit(cache=True)
+def _convert(P, out):
+    # Fills out with P as float32; returns (largest |value|, largest frame norm) of P.
+    m, d = P.shape
+    largest = 0.0
+    norm2 = 0.0
+    for i in range(m):
+        total = 0.0
+        for k in range(d):
+            v = P[i, k]
+            out[i, k] = v
+            largest = max(largest, abs(v))
+            total += v * v
+        norm2 = max(norm2, total)
+    return largest, np.sqrt(norm2)
+
+
 def float32_frames(P: np.ndarray) -> np.ndarray:
     """Return ``P`` as C-contiguous float32 with its features zero-padded to a multiple of 16."""
+    return _padded32(P)[0]
+
+
+def _padded32(P: np.ndarray):
     m, d = P.shape
     out = np.zeros((m, -(-d // _LANES) * _LANES), dtype=np.float32)
-    out[:, :d] = P
-    return out
+    largest, norm = _convert(P, out)
+    return out, largest, norm
 
 
 def screen_thresholds(dim: int, norm_p: float, norm_q: float, eps: float) -> tuple[float, float]:
@@ -85,7 +106,7 @@ def screen_thresholds(dim: int, norm_p: float, norm_q: float, eps: float) -> tup
     return float(sure), float(unsure)
 
 
-def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float, P32=None, Q32=None) -> Screen | None:
+def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float) -> Screen | None:
     """Prepare the float32 screen of two checked sequences, or None where float32 could overflow.
 
     Parameters
@@ -94,8 +115,6 @@ def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float, P32=None, Q32=None) ->
         ``(m, d)`` and ``(n, d)`` checked float64 frames.
     eps : float
         Matching threshold.
-    P32, Q32 : numpy.ndarray, optional
-        Their :func:`float32_frames`, if already made.
 
     Returns
     -------
@@ -103,13 +122,12 @@ def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float, P32=None, Q32=None) ->
         None when a value exceeds :data:`wtsj_core.matching.FLOAT32_SAFE_MAGNITUDE`; the caller
         then decides every distance in float64.
     """
-    if max(np.abs(P).max(), np.abs(Q).max()) > FLOAT32_SAFE_MAGNITUDE:
+    P32, largest_p, norm_p = _padded32(P)
+    Q32, largest_q, norm_q = _padded32(Q)
+    if max(largest_p, largest_q) > FLOAT32_SAFE_MAGNITUDE:
         return None
-    norm_p = float(np.sqrt(np.einsum("ij,ij->i", P, P).max()))
-    norm_q = float(np.sqrt(np.einsum("ij,ij->i", Q, Q).max()))
     sure, unsure = screen_thresholds(P.shape[1], norm_p, norm_q, eps)
-    return Screen(float32_frames(P) if P32 is None else P32, float32_frames(Q) if Q32 is None else Q32,
-                  sure, unsure)
+    return Screen(P32, Q32, sure, unsure)
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -119,6 +137,17 @@ def _squared_distance32(P32, i, Q32, j):
         diff = P32[i, k] - Q32[j, k]
         total += diff * diff
     return total
+
+
+@numba.njit(cache=True, fastmath=True)
+def _distances32(P32, i, Q32, j0, j1, out):
+    # out[j - j0] = float32 squared distance of frame i of P to frame j of Q, j0 <= j <= j1.
+    for j in range(j0, j1 + 1):
+        total = np.float32(0.0)
+        for k in range(P32.shape[1]):
+            diff = P32[i, k] - Q32[j, k]
+            total += diff * diff
+        out[j - j0] = total
 
 
 @numba.njit(cache=True)
