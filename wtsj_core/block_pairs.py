@@ -66,7 +66,7 @@ def cell_side(eps: float, delta: float) -> float:
     return block_threshold(eps, delta, delta) * (1.0 + SLACK)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _squared_distances(x, YT, lo, hi, acc):
     # acc[t] = |x - Y[lo + t]|^2 with Y = YT.T, summed in feature order like
     # matching._squared_distance (same value, bit for bit); the inner loop runs over contiguous
@@ -82,7 +82,7 @@ def _squared_distances(x, YT, lo, hi, acc):
             acc[t] += diff * diff
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _pair_matrix(A, BT, limit2):
     m, n = A.shape[0], BT.shape[1]
     out = np.empty((m, n), dtype=np.uint8)
@@ -115,7 +115,7 @@ def pair_matrix(refs_p: np.ndarray, refs_q: np.ndarray, threshold: float) -> np.
     return _pair_matrix(A, BT, threshold * threshold)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _neighbour_ranges(q_keys, lib_last, row_prefix, row_range, out):
     # Per query block, the library slices in cells within Chebyshev distance 1: rows of cells whose
     # first k-1 coordinates are within 1, and inside each (sorted by the last coordinate) the run
@@ -144,7 +144,7 @@ def _neighbour_ranges(q_keys, lib_last, row_prefix, row_range, out):
     return count
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _grid_pairs(q_refs, q_keys, lib_refs_t, lib_last, row_prefix, row_range, limit2):
     # Two passes over the cells (count, then fill) and over the distances: no growable output.
     ranges = np.empty((0, 3), dtype=np.int64)

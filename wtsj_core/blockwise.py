@@ -47,7 +47,7 @@ def block_regions(B: np.ndarray, sP: Summary, sQ: Summary, l: int, use_filter: b
     return _sorted_regions(_candidate_regions(B, l, sP.lengths, sQ.lengths))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _fill_region(P, Q, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, out):
     # out covers frames p_start[a0]..p_end[a1] x q_start[b0]..q_end[b1]; returns distances computed.
     row0 = p_start[a0]
@@ -64,7 +64,7 @@ def _fill_region(P, Q, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, 
     return computed
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, sure, unsure,
                           out):
     # As _fill_region, each distance decided through the float32 screen: one frame of P against a

@@ -16,7 +16,7 @@ import numpy as np
 from .validation import check_l, check_matrix
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _runs(flags, weights, start, l, out):
     # Writes (first, last) of each run of non-zero flags whose weight sum >= l; returns the count.
     count = 0
@@ -38,7 +38,7 @@ def _runs(flags, weights, start, l, out):
     return count
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _candidate_regions(M, l, row_weights, col_weights):
     m, n = M.shape
     stack = [(0, m - 1, 0, n - 1)]

@@ -30,7 +30,7 @@ _BATCH = 64  # bits per label word: the most floods one sweep can carry
 _ZERO = np.uint64(0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _above_table(values, size, out):
     # out[t + 1] = bits k with values[k] > t, for t = -1 .. size - 1.
     nb = values.shape[0]
@@ -44,7 +44,7 @@ def _above_table(values, size, out):
         out[t + 1] = mask
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _flood_into(A, l, batch, max_row, max_col, opens, out):
     # The sweeps; returns the rows written to out, or -1 if out is too small. No array variable is
     # reassigned in here: numba then keeps the loops tight.
@@ -152,7 +152,7 @@ def _flood_into(A, l, batch, max_row, max_col, opens, out):
     return n_out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def flood_region(A, l, batch=_BATCH):
     """Flooding refinement (bit-parallel Alg. 2) of one region; the unchecked kernel of ``join_matrix``.
 
@@ -174,7 +174,7 @@ def flood_region(A, l, batch=_BATCH):
     return flood_region_counted(A, l, batch)[0]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def flood_region_counted(A, l, batch=_BATCH):
     """:func:`flood_region`, also returning the region's node count: ``(rows, nodes)``."""
     max_row, max_col, opens, nodes = _reach_opens_nodes(A, l)

@@ -5,7 +5,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _append_row4(out, count, a, b, c, d):
     # Returns the (possibly reallocated) array; the caller keeps the count.
     if count == out.shape[0]:
@@ -19,7 +19,7 @@ def _append_row4(out, count, a, b, c, d):
     return out
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _ensure_capacity(arr, needed):
     if needed <= arr.shape[0]:
         return arr

@@ -101,7 +101,7 @@ def _refine_counted(M: np.ndarray, regions: np.ndarray, l: int, method: str) -> 
     return np.concatenate(found), nodes
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _count_nodes(M, regions):
     total = 0
     for k in range(regions.shape[0]):

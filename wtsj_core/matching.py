@@ -29,7 +29,7 @@ def _product_precision(P: np.ndarray, Q: np.ndarray):
     return np.float64, 4.0 * (dim + 4) * 2.0**-53, 4.0 * (dim + 4) * 2.0**-1000
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _squared_distance(P, i, Q, j):
     total = 0.0
     for k in range(P.shape[1]):
@@ -38,7 +38,7 @@ def _squared_distance(P, i, Q, j):
     return total
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _threshold_chunk(G, p_norms, q_norms, P, Q, row0, eps2, rel_band, abs_band, out):
     # G holds p.q for rows row0 .. row0 + G.shape[0] - 1.
     rows, cols = G.shape

@@ -14,7 +14,7 @@ import numpy as np
 _FENWICK_CELL_LIMIT = 1 << 23
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _maximal_fenwick(rows, q_rank, p_rank, nx, ny):
     k = rows.shape[0]
     tree = np.full((nx + 1, ny + 1), -1, dtype=np.int64)
@@ -41,7 +41,7 @@ def _maximal_fenwick(rows, q_rank, p_rank, nx, ny):
     return keep
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def maximal_pairwise(rows):
     """Mark the maximal rows of sorted connections by pairwise comparison (the O(k^2) fallback).
 
@@ -79,7 +79,7 @@ def maximal_pairwise(rows):
 _KEY_BITS = 12
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _maximal_by_size(rows, budget):
     # Rows sorted by size (p_end - p_start + q_end - q_start) descending: a dominator is at least as
     # large, so it comes first and each row need only be compared with the kept rows before it.

@@ -11,7 +11,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _reach_bounds(A):
     h, w = A.shape
     max_row = np.full((h, w), -1, dtype=np.int32)
@@ -36,7 +36,7 @@ def _reach_bounds(A):
     return max_row, max_col
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _reach_and_opens(A, l):
     """Reach bounds of every node and the open nodes that can start an l-connection.
 
@@ -46,7 +46,7 @@ def _reach_and_opens(A, l):
     return max_row, max_col, opens
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _reach_opens_nodes(A, l):
     """One backward pass: reach bounds, startable open nodes and the node count of a region.
 
@@ -106,7 +106,7 @@ def _reach_opens_nodes(A, l):
     return max_row, max_col, opens, nodes
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _is_closed(A, i, j):
     h, w = A.shape
     if i + 1 < h and A[i + 1, j]:
@@ -118,7 +118,7 @@ def _is_closed(A, i, j):
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _is_open(A, i, j):
     if i > 0 and A[i - 1, j]:
         return False
@@ -129,7 +129,7 @@ def _is_open(A, i, j):
     return True
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _startable_open_nodes(A, l, max_row, max_col):
     # Open nodes that can start an l-connection, sorted by (i + j, i).
     h, w = A.shape

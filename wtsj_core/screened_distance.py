@@ -50,7 +50,7 @@ class Screen:
     unsure: float
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _convert(P, out):
     # Fills out with P as float32; returns (largest |value|, largest frame norm) of P.
     m, d = P.shape
@@ -130,7 +130,7 @@ def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float) -> Screen | None:
     return Screen(P32, Q32, sure, unsure)
 
 
-@numba.njit(cache=True, fastmath=True)
+@numba.njit(cache=True, nogil=True, fastmath=True)
 def _squared_distance32(P32, i, Q32, j):
     total = np.float32(0.0)
     for k in range(P32.shape[1]):
@@ -139,7 +139,7 @@ def _squared_distance32(P32, i, Q32, j):
     return total
 
 
-@numba.njit(cache=True, fastmath=True)
+@numba.njit(cache=True, nogil=True, fastmath=True)
 def _distances32(P32, i, Q32, j0, j1, out):
     # out[j - j0] = float32 squared distance of frame i of P to frame j of Q, j0 <= j <= j1.
     for j in range(j0, j1 + 1):
@@ -150,7 +150,7 @@ def _distances32(P32, i, Q32, j0, j1, out):
         out[j - j0] = total
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _screened_match(P, Q, P32, Q32, i, j, eps2, sure, unsure):
     # 1 if frames i of P and j of Q match under the exact rule, else 0.
     value = _squared_distance32(P32, i, Q32, j)

@@ -16,7 +16,7 @@ from .growable import _append_row4, _ensure_capacity
 from .reach import _is_closed, _reach_bounds
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _trimmed(pool_i, pool_j, start, length, limit_i, limit_j):
     # Sub-segment of a sorted sky list whose entries satisfy i <= limit_i and j <= limit_j.
     first = start
@@ -28,7 +28,7 @@ def _trimmed(pool_i, pool_j, start, length, limit_i, limit_j):
     return first, end - first
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def skywave_region(A, l):
     """Skywave refinement (Alg. 3) of one region; the unchecked kernel of ``join_matrix``.
 

@@ -10,7 +10,7 @@ from .matching import _squared_distance
 from .validation import check_delta, check_sequence
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _summarize(P, delta2):
     m = P.shape[0]
     starts = np.empty(m, dtype=np.int64)
@@ -42,7 +42,7 @@ def _summarize(P, delta2):
     return starts[:k].copy(), ends[:k].copy(), refs[:k].copy()
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _max_block_distance2(P, starts, ends, refs):
     worst = 0.0
     for k in range(starts.shape[0]):

@@ -28,7 +28,7 @@ from .matching import _squared_distance
 from .validation import check_eps, check_pair
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _find(parent, x):
     while parent[x] != x:
         parent[x] = parent[parent[x]]
@@ -36,13 +36,13 @@ def _find(parent, x):
     return x
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _half_overlap(a0, a1, b0, b1):
     common = min(a1, b1) - max(a0, b0) + 1
     return 2 * common >= min(a1 - a0 + 1, b1 - b0 + 1)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _family_roots(rows):
     # Union-find over every linked pair: O(k^2) interval tests, compiled.
     k = rows.shape[0]
@@ -83,7 +83,7 @@ def connection_families(rows) -> np.ndarray:
     return rank[inverse.reshape(-1)]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _best_path(P, Q, p0, p1, q0, q1, eps2):
     h, w = p1 - p0 + 1, q1 - q0 + 1
     inf = np.inf

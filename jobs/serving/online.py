@@ -13,7 +13,8 @@ used). A query
    Projections never increase distances, so no pair that may hold matching frames is missed;
 3. keeps the library sequences whose matched blocks pass the block-level filter
    (:func:`wtsj_core.blockwise.matched_blocks_may_connect`, Lemma 4.1);
-4. joins the recording block-wise (:func:`wtsj_core.join_sequences`) with those sequences only.
+4. joins the recording block-wise (:func:`wtsj_core.join_trusted`) with those sequences only, on
+   every core.
 
 The answer equals joining the recording with every library sequence: a sequence skipped in step 2
 or 3 has a block matrix on which the join's own block filter finds no region.
@@ -25,6 +26,8 @@ Typical use::
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from time import perf_counter
@@ -34,11 +37,13 @@ import pandas as pd
 
 from jobs.results import (ROW_COLUMNS, QueryError, RunParams, finish_rows, library_versions, read_features,
                           read_table, resolve_run)
-from wtsj_core import Summary, join_sequences, summarize
+from wtsj_core import Summary, join_trusted, summarize
 from wtsj_core.block_pairs import block_threshold, cell_side, grid_pairs, grid_rows
 from wtsj_core.blockwise import matched_blocks_may_connect
 from wtsj_core.grid import cell_keys, fit_projection, sample_rows
 from wtsj_core.validation import check_sequence
+
+_THREADS = os.cpu_count() or 1
 
 
 @dataclass
@@ -92,7 +97,7 @@ class BlockIndex:
         self.seq_ids = sorted(features)
         if set(summaries) != set(self.seq_ids):
             raise ValueError("features and summaries must cover the same sequences")
-        self._features = {s: np.ascontiguousarray(features[s]) for s in self.seq_ids}
+        self._features = {s: check_sequence(features[s], s) for s in self.seq_ids}  # joined unchecked later
         self._summaries = {s: summaries[s] for s in self.seq_ids}
         projection = np.ascontiguousarray(projection, dtype=np.float64)
         dims = {f.shape[1] for f in self._features.values()}
@@ -271,9 +276,15 @@ class BlockIndex:
         found = []
         survivors = self.candidates(sP, stats)
         t1 = perf_counter()
-        for seq_id in survivors:
-            rows, _ = join_sequences(P, self._features[seq_id], self.params.eps, self.params.l,
-                                     summaries=(sP, self._summaries[seq_id]), method=self.params.method)
+
+        def join(seq_id):
+            return join_trusted(P, self._features[seq_id], sP, self._summaries[seq_id], self.params.eps,
+                                self.params.l, method=self.params.method)[0]
+
+        # The core's kernels release the GIL, so candidates join on every core.
+        with ThreadPoolExecutor(max_workers=min(_THREADS, max(1, len(survivors)))) as pool:
+            joined = list(pool.map(join, survivors))
+        for seq_id, rows in zip(survivors, joined):
             if len(rows):
                 found.append(pd.DataFrame({"seq": seq_id, "query_start": rows[:, 0], "query_end": rows[:, 1],
                                            "seq_start": rows[:, 2], "seq_end": rows[:, 3]}))
