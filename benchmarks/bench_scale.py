@@ -185,6 +185,48 @@ def no_pruning_loop(out, eps: float, l: int, delta: float, n_pairs: int, seed: i
             "connectable_share": float(np.mean([bool(v) for v in found.values()]))}
 
 
+_FLOOR_WORK: dict = {}
+
+
+def _floor_share(share: int) -> float:
+    # In a forked process: time the core on every ``cores``-th connectable pair; returns seconds.
+    from wtsj_core import join_trusted, summarize
+
+    work = _FLOOR_WORK
+    features, pairs, (eps, l, delta), cores = work["features"], work["pairs"], work["params"], work["cores"]
+    mine = pairs[share::cores]
+    if mine:  # compile outside the clock
+        a, b = mine[0]
+        join_trusted(features[a], features[b], summarize(features[a], delta), summarize(features[b], delta), eps, l)
+    summaries = {s: summarize(features[s], delta) for pair in mine for s in pair}
+    start = time.perf_counter()
+    for a, b in mine:
+        join_trusted(features[a], features[b], summaries[a], summaries[b], eps, l)
+    return time.perf_counter() - start
+
+
+def exact_work_floor(out, eps: float, l: int, delta: float, cores: int) -> dict:
+    """The core over exactly the pairs the run found connectable, split over ``cores`` processes.
+
+    Returns
+    -------
+    dict
+        ``pairs``, ``per_pair`` (one thread, seconds) and ``seconds`` (the slowest process).
+    """
+    import multiprocessing
+
+    from jobs.results import library_connections, read_features, resolve_run
+
+    conns = library_connections(out, resolve_run(out, eps, l, delta))
+    pairs = sorted({(r.seq_a, r.seq_b) for r in conns[["seq_a", "seq_b"]].itertuples(index=False)})
+    order = np.random.default_rng(0).permutation(len(pairs))  # even shares, whatever the pair order
+    pairs = [pairs[k] for k in order]
+    _FLOOR_WORK.update(features=read_features(out), pairs=pairs, params=(eps, l, delta), cores=cores)
+    with multiprocessing.get_context("fork").Pool(cores) as pool:
+        shares = pool.map(_floor_share, range(cores))
+    return {"pairs": len(pairs), "per_pair": sum(shares) / max(1, len(pairs)), "seconds": max(shares)}
+
+
 def spot_check(out, params_l: int, loop: dict, eps: float, delta: float) -> int:
     from jobs.results import library_connections, resolve_run
 
@@ -274,6 +316,11 @@ def main(argv=None) -> int:
               f"{loop['total_pairs']:,} pairs on {cores} cores ~ {loop['loop_seconds']:.0f} s")
         print(f"  job / no-pruning loop: {first['seconds']:.1f} / {loop['loop_seconds']:.1f} = "
               f"{first['seconds'] / loop['loop_seconds']:.2f} (target <= 0.25)")
+        floor = exact_work_floor(config.out, j.eps, j.l, j.delta, cores)
+        print(f"  exact-work floor: join_trusted on the {floor['pairs']:,} connectable pairs, "
+              f"{floor['per_pair'] * 1000:.3f} ms per pair on one thread, {floor['seconds']:.1f} s on {cores} processes")
+        print(f"  job / floor: {first['seconds']:.1f} / {floor['seconds']:.1f} = "
+              f"{first['seconds'] / max(floor['seconds'], 1e-9):.2f} (target <= 1.25)")
         differ = spot_check(config.out, j.l, loop, j.eps, j.delta)
         print(f"  exactness: the job's connections of the {len(loop['pairs'])} timed pairs equal the core's: "
               f"{'yes' if not differ else f'NO, {differ} pairs differ'}")
@@ -284,7 +331,8 @@ def main(argv=None) -> int:
             args.json.write_text(json.dumps({
                 "job_seconds": first["seconds"], "peak_rss": first["peak_rss"], "frames": frames,
                 "stages": [vars(x) for x in s.stages], "loop_seconds": loop["loop_seconds"],
-                "per_pair": loop["per_pair"], **{k: getattr(s, k) for k in (
+                "per_pair": loop["per_pair"], "floor_seconds": floor["seconds"],
+                "floor_per_pair": floor["per_pair"], **{k: getattr(s, k) for k in (
                     "pairs_considered", "pairs_after_grid", "pairs_after_filter", "pairs_refined",
                     "connectable_pairs", "connections")}}, indent=1))
         return 1 if differ else 0
