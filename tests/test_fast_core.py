@@ -588,6 +588,9 @@ def test_screened_region_matrix_equals_plain_and_naive(PQ, delta_rel, seed):
                 fast, computed32 = region_matrix(P, Q, sP, sQ, B, region, eps, screen)
                 np.testing.assert_array_equal(fast, expected)
                 assert computed32 == computed
+                # With the deltas, frames far from a block's reference skip it: same matrix.
+                skipping = screen_pair(P, Q, eps, sP.delta, sQ.delta)
+                np.testing.assert_array_equal(region_matrix(P, Q, sP, sQ, B, region, eps, skipping)[0], expected)
 
 
 def largest_norm(X):

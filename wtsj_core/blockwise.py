@@ -14,7 +14,7 @@ import numpy as np
 from .block_pairs import block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
 from .matching import _squared_distance
-from .screened_distance import Screen, _distances32, _screened_match
+from .screened_distance import Screen, _gathered_distances32, _screened_match, _squared_distance32
 from .summary import Summary
 
 
@@ -65,32 +65,51 @@ def _fill_region(P, Q, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, 
 
 
 @numba.njit(cache=True, nogil=True)
-def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, sure, unsure,
-                          out):
-    # As _fill_region, each distance decided through the float32 screen: one frame of P against a
-    # block of Q at a time into a buffer, then the rare entries in the rounding band decided again.
+def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end, q_ref, B, a0, a1, b0, b1, eps2,
+                          sure, unsure, far_q, far_p, out):
+    # As _fill_region, through the float32 screen. Per matching block pair: the frames of P far
+    # from Q's block reference and the frames of Q far from P's are skipped (they match nothing
+    # there); the rest one frame of P against the kept frames of Q at a time, then the rare entries
+    # in the rounding band decided again exactly. Returns the frame distances computed, screening
+    # distances included.
     row0 = p_start[a0]
     col0 = q_start[b0]
     computed = 0
+    screen_rows = far_q < np.inf
+    screen_cols = far_p < np.inf
     values = np.empty(Q32.shape[0], dtype=np.float32)
+    cols = np.empty(Q32.shape[0], dtype=np.int64)
     for a in range(a0, a1 + 1):
         for b in range(b0, b1 + 1):
             if not B[a, b]:
                 continue
             j0 = q_start[b]
             j1 = q_end[b]
+            n_cols = 0
+            for j in range(j0, j1 + 1):
+                if screen_cols and _squared_distance32(P32, p_ref[a], Q32, j) > far_p:
+                    continue
+                cols[n_cols] = j
+                n_cols += 1
+            computed += (j1 - j0 + 1) * screen_cols
+            if n_cols == 0:
+                continue
             in_band = 0
             for i in range(p_start[a], p_end[a] + 1):
-                _distances32(P32, i, Q32, j0, j1, values)
-                for j in range(j0, j1 + 1):
-                    value = values[j - j0]
-                    out[i - row0, j - col0] = np.uint8(value <= sure)
+                computed += screen_rows
+                if screen_rows and _squared_distance32(P32, i, Q32, q_ref[b]) > far_q:
+                    continue
+                _gathered_distances32(P32, i, Q32, cols, n_cols, values)
+                computed += n_cols
+                for t in range(n_cols):
+                    value = values[t]
+                    out[i - row0, cols[t] - col0] = np.uint8(value <= sure)
                     in_band += (value > sure) & (value <= unsure)
             if in_band:
                 for i in range(p_start[a], p_end[a] + 1):
-                    for j in range(j0, j1 + 1):
+                    for t in range(n_cols):
+                        j = cols[t]
                         out[i - row0, j - col0] = _screened_match(P, Q, P32, Q32, i, j, eps2, sure, unsure)
-            computed += (p_end[a] - p_start[a] + 1) * (j1 - j0 + 1)
     return computed
 
 
@@ -112,7 +131,8 @@ def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float,
         Frame matching threshold.
     screen : Screen, optional
         :func:`wtsj_core.screened_distance.screen_pair` of ``P`` and ``Q``: distances are then
-        computed in float32 and only a rounding band in float64, with the same answer.
+        computed in float32 and only a rounding band in float64, and frames far from a block's
+        reference skip the block, with the same answer.
 
     Returns
     -------
@@ -125,8 +145,9 @@ def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float,
     if screen is None:
         computed = _fill_region(P, Q, sP.start, sP.end, sQ.start, sQ.end, B, a0, a1, b0, b1, eps * eps, out)
     else:
-        computed = _fill_region_screened(P, Q, screen.P32, screen.Q32, sP.start, sP.end, sQ.start, sQ.end, B,
-                                         a0, a1, b0, b1, eps * eps, screen.sure, screen.unsure, out)
+        computed = _fill_region_screened(P, Q, screen.P32, screen.Q32, sP.start, sP.end, sP.ref_index, sQ.start,
+                                         sQ.end, sQ.ref_index, B, a0, a1, b0, b1, eps * eps, screen.sure,
+                                         screen.unsure, screen.far_from_q_block, screen.far_from_p_block, out)
     return out, int(computed)
 
 

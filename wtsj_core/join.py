@@ -257,7 +257,7 @@ def _join_blockwise(P, Q, sP: Summary, sQ: Summary, eps, l, method, use_filter, 
     stats.seconds["matrix"] += t1 - t0
     stats.seconds["filter"] += perf_counter() - t1
     found = [_EMPTY]
-    screen = screen_pair(P, Q, eps) if len(regions) else None
+    screen = screen_pair(P, Q, eps, sP.delta, sQ.delta) if len(regions) else None
     for region in regions:
         t2 = perf_counter()
         M, computed = region_matrix(P, Q, sP, sQ, B, region, eps, screen)

@@ -15,6 +15,10 @@ With the largest frame norms of the two sequences this gives two thresholds: a f
 below ``sure`` is a match, one above ``unsure`` is not, and only values in between are summed
 again exactly. Both thresholds keep a relative margin of 1e-9 from ``eps``, far above float64
 rounding, so the screen and the exact rule never disagree.
+
+The same bound screens whole blocks: a frame farther than ``eps + delta`` from a block's reference
+(``unsure`` of that threshold) matches none of the block's frames (triangle inequality), so the
+block-wise fill skips its row or column there without computing any of its distances.
 """
 from __future__ import annotations
 
@@ -23,6 +27,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .block_pairs import SLACK
 from .matching import FLOAT32_SAFE_MAGNITUDE, _squared_distance
 
 _UNIT = 2.0**-24
@@ -42,12 +47,19 @@ class Screen:
         Float32 squared distances ``<= sure`` are matches (``-1`` when none is sure).
     unsure : float
         Float32 squared distances ``> unsure`` are not; the rest are re-decided exactly.
+    far_from_q_block, far_from_p_block : float
+        A frame of P whose float32 squared distance to a block reference of Q exceeds
+        ``far_from_q_block`` matches no frame of that block (every frame of a block lies within
+        delta of its reference, so all its distances exceed eps); likewise for frames of Q and
+        block references of P. ``inf`` where no delta was given.
     """
 
     P32: np.ndarray
     Q32: np.ndarray
     sure: float
     unsure: float
+    far_from_q_block: float = np.inf
+    far_from_p_block: float = np.inf
 
 
 @numba.njit(cache=True, nogil=True)
@@ -106,7 +118,8 @@ def screen_thresholds(dim: int, norm_p: float, norm_q: float, eps: float) -> tup
     return float(sure), float(unsure)
 
 
-def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float) -> Screen | None:
+def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float, delta_p: float | None = None,
+                delta_q: float | None = None) -> Screen | None:
     """Prepare the float32 screen of two checked sequences, or None where float32 could overflow.
 
     Parameters
@@ -115,6 +128,8 @@ def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float) -> Screen | None:
         ``(m, d)`` and ``(n, d)`` checked float64 frames.
     eps : float
         Matching threshold.
+    delta_p, delta_q : float, optional
+        Block radii of the summaries of P and Q, for the frame-to-block screen.
 
     Returns
     -------
@@ -126,8 +141,12 @@ def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float) -> Screen | None:
     Q32, largest_q, norm_q = _padded32(Q)
     if max(largest_p, largest_q) > FLOAT32_SAFE_MAGNITUDE:
         return None
-    sure, unsure = screen_thresholds(P.shape[1], norm_p, norm_q, eps)
-    return Screen(P32, Q32, sure, unsure)
+    dim = P.shape[1]
+    sure, unsure = screen_thresholds(dim, norm_p, norm_q, eps)
+    # Widened by SLACK as the block threshold is: summarize's delta test is itself a float64 sum.
+    far_q = np.inf if delta_q is None else screen_thresholds(dim, norm_p, norm_q, (eps + delta_q) * (1 + SLACK))[1]
+    far_p = np.inf if delta_p is None else screen_thresholds(dim, norm_p, norm_q, (eps + delta_p) * (1 + SLACK))[1]
+    return Screen(P32, Q32, sure, unsure, far_q, far_p)
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
@@ -140,14 +159,15 @@ def _squared_distance32(P32, i, Q32, j):
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def _distances32(P32, i, Q32, j0, j1, out):
-    # out[j - j0] = float32 squared distance of frame i of P to frame j of Q, j0 <= j <= j1.
-    for j in range(j0, j1 + 1):
+def _gathered_distances32(P32, i, Q32, cols, n_cols, out):
+    # out[t] = float32 squared distance of frame i of P to frame cols[t] of Q, t < n_cols.
+    for t in range(n_cols):
+        j = cols[t]
         total = np.float32(0.0)
         for k in range(P32.shape[1]):
             diff = P32[i, k] - Q32[j, k]
             total += diff * diff
-        out[j - j0] = total
+        out[t] = total
 
 
 @numba.njit(cache=True, nogil=True)
