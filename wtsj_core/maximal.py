@@ -75,38 +75,35 @@ def maximal_pairwise(rows):
     return keep
 
 
-# Regions up to 2**_KEY_BITS frames a side pack a row and its size into one sort key.
-_KEY_BITS = 12
-
-
 @numba.njit(cache=True, nogil=True)
 def _maximal_by_size(rows, budget):
-    # Rows sorted by size (p_end - p_start + q_end - q_start) descending: a dominator is at least as
-    # large, so it comes first and each row need only be compared with the kept rows before it.
-    # The kept row that last dominated something is tried first (neighbouring rows tend to share a
-    # dominator). Returns (kept rows, True), or (anything, False) once more than ``budget``
-    # comparisons were needed, for the caller to use the Fenwick sweep instead.
+    # Rows taken by size (p_end - p_start + q_end - q_start) descending, a counting sort: a dominator
+    # is at least as large, so it comes first and each row need only be compared with the kept rows
+    # before it (a duplicate of a kept row counts as dominated by it). The kept row that last
+    # dominated something is tried first (neighbouring rows tend to share a dominator). Returns
+    # (kept rows, True), or (anything, False) once more than ``budget`` comparisons were needed,
+    # for the caller to use the Fenwick sweep instead.
     k = rows.shape[0]
-    keys = np.empty(k, dtype=np.int64)
-    big = (1 << (_KEY_BITS + 1)) - 1
+    largest = 0
     for t in range(k):
-        size = rows[t, 1] - rows[t, 0] + rows[t, 3] - rows[t, 2]
-        keys[t] = (((big - size) << (4 * _KEY_BITS)) | (rows[t, 0] << (3 * _KEY_BITS))
-                   | (rows[t, 2] << (2 * _KEY_BITS)) | (rows[t, 1] << _KEY_BITS) | rows[t, 3])
-    keys.sort()
-    mask = (1 << _KEY_BITS) - 1
+        largest = max(largest, rows[t, 1] - rows[t, 0] + rows[t, 3] - rows[t, 2])
+    first = np.zeros(largest + 2, dtype=np.int64)
+    for t in range(k):
+        first[largest - (rows[t, 1] - rows[t, 0] + rows[t, 3] - rows[t, 2]) + 1] += 1
+    for s in range(1, largest + 2):
+        first[s] += first[s - 1]
+    order = np.empty(k, dtype=np.int64)
+    for t in range(k):
+        slot = largest - (rows[t, 1] - rows[t, 0] + rows[t, 3] - rows[t, 2])
+        order[first[slot]] = t
+        first[slot] += 1
     kept = np.empty((k, 4), dtype=np.int64)
     n_kept = 0
     last_hit = 0
     spent = 0
     for t in range(k):
-        key = keys[t]
-        if t > 0 and key == keys[t - 1]:
-            continue  # a duplicate
-        p_start = (key >> (3 * _KEY_BITS)) & mask
-        q_start = (key >> (2 * _KEY_BITS)) & mask
-        p_end = (key >> _KEY_BITS) & mask
-        q_end = key & mask
+        r = order[t]
+        p_start, p_end, q_start, q_end = rows[r, 0], rows[r, 1], rows[r, 2], rows[r, 3]
         dominated = False
         for step in range(n_kept):
             s = last_hit + step
@@ -143,7 +140,7 @@ def maximal_rows(rows: np.ndarray) -> np.ndarray:
     numpy.ndarray
         ``(r, 4)`` int64, the same rows as :func:`maximal_connections`, possibly in another order.
     """
-    if rows.shape[0] and rows.min() >= 0 and rows.max() < (1 << _KEY_BITS):
+    if rows.shape[0] and rows.min() >= 0:
         kept, done = _maximal_by_size(np.ascontiguousarray(rows, dtype=np.int64), 64 * rows.shape[0] + (1 << 16))
         if done:
             return kept
