@@ -44,11 +44,18 @@ def _half_overlap(a0, a1, b0, b1):
 
 @numba.njit(cache=True, nogil=True)
 def _family_roots(rows):
-    # Union-find over every linked pair: O(k^2) interval tests, compiled.
+    # Union-find over every linked pair, each root the smallest index of its component. Linked
+    # connections overlap in P, so in p_start order each row is tested only against the rows that
+    # start before its P interval ends.
     k = rows.shape[0]
     parent = np.arange(k)
-    for i in range(k):
-        for j in range(i + 1, k):
+    order = np.argsort(rows[:, 0], kind="mergesort")
+    for s in range(k):
+        i = order[s]
+        for t in range(s + 1, k):
+            j = order[t]
+            if rows[j, 0] > rows[i, 1]:
+                break
             if _half_overlap(rows[i, 0], rows[i, 1], rows[j, 0], rows[j, 1]) and \
                     _half_overlap(rows[i, 2], rows[i, 3], rows[j, 2], rows[j, 3]):
                 a, b = _find(parent, i), _find(parent, j)
