@@ -120,9 +120,9 @@ def test_maximal_by_size_with_an_unlimited_budget_equals_naive(rows):
 @examples(60)
 @given(connection_rows(limit=4096))
 def test_maximal_by_size_gives_up_over_a_tiny_budget(rows):
-    # Two distinct rows already cost one comparison, more than a budget of 0.
+    # A second row (a duplicate too) already costs one comparison, more than a budget of 0.
     kept, ok = _maximal_by_size(rows, 0)
-    assert ok == (len({tuple(r) for r in rows.tolist()}) <= 1)
+    assert ok == (len(rows) <= 1)
     if ok:
         assert sorted(map(tuple, kept.tolist())) == sorted(naive_maximal(rows.tolist()))
 
@@ -697,3 +697,22 @@ def test_join_trusted_equals_naive_on_real_connectable_pairs(cmu_dir):
         assert sorted(map(tuple, rows.tolist())) == sorted(expected), (a, b)
         connected += bool(expected)
     assert connected == len(REAL_PAIRS)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(5, 40), st.integers(5, 40), st.integers(1, 12))
+def test_join_from_the_pre_tests_blocks_equals_the_join(seed, m, n, l):
+    # The job joins from the pre-test's block matrix and regions; that must change nothing.
+    from wtsj_core.blockwise import block_candidates
+
+    rng = np.random.default_rng(seed)
+    P = np.cumsum(rng.normal(0, 0.05, (m, 3)), axis=0)
+    Q = np.cumsum(rng.normal(0, 0.05, (n, 3)), axis=0) + rng.normal(0, 0.1, 3)
+    sP, sQ = summarize(P, 0.05), summarize(Q, 0.05)
+    rows, _ = join_trusted(P, Q, sP, sQ, 0.15, l)
+    blocks = block_candidates(sP, sQ, 0.15, l)
+    if blocks is None:
+        assert len(rows) == 0
+    else:
+        assert join_trusted(P, Q, sP, sQ, 0.15, l, blocks=blocks)[0].tolist() == rows.tolist()
+    assert sorted(map(tuple, rows.tolist())) == sorted(naive_l_eps_join(P, Q, 0.15, l))

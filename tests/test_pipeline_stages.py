@@ -133,9 +133,15 @@ def test_join_candidate_pairs_equals_naive_join_over_every_pair(spark, tmp_path)
     versions = dict.fromkeys(feats, 2)
     results = join_candidate_pairs(pairs_df, str(out), eps, l, delta, "flood", 4, versions, {"r0"})
     got_rows = connection_rows(results, eps, l, delta, "r1").collect()
-    # One result row per pair that passed the block-level pre-test; a connectable pair was refined.
-    passed = {(r.seq_a, r.seq_b): r for r in results.collect()}
-    assert len(passed) == len(results.collect()) and set(passed) <= set(pairs)
+    # One pair row per pair that passed the block-level pre-test; a connectable pair was refined.
+    result_rows = results.collect()
+    passed = {(r.seq_a, r.seq_b): r for r in result_rows if r.pair_row}
+    assert sum(r.pair_row for r in result_rows) == len(passed) and set(passed) <= set(pairs)
+    assert {(r.seq_a, r.seq_b) for r in result_rows} == set(passed)
+    # A pair's rows are its connections, or one row without any.
+    for pair, first in passed.items():
+        mine = [r for r in result_rows if (r.seq_a, r.seq_b) == pair]
+        assert all(r.a_start is not None for r in mine) or (len(mine) == 1 and first.a_start is None)
 
     expected = set()
     for a, b in pairs:
@@ -148,7 +154,7 @@ def test_join_candidate_pairs_equals_naive_join_over_every_pair(spark, tmp_path)
     assert len(got) == len(set(got)), "duplicate connection rows"
     assert set(got) == expected
     for a, b, *_ in expected:
-        assert passed[(a, b)].refined and len(passed[(a, b)].found) > 0
+        assert passed[(a, b)].refined and passed[(a, b)].a_start is not None
     for r in got_rows:
         a_len, b_len = r.a_end - r.a_start + 1, r.b_end - r.b_start + 1
         assert r.score == min(a_len, b_len) and r.score >= l

@@ -8,6 +8,8 @@ usual.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
@@ -151,6 +153,38 @@ def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float,
     return out, int(computed)
 
 
+class BlockCandidates(NamedTuple):
+    """The block matrix of a pair and its block regions (what the join starts from)."""
+
+    matrix: np.ndarray
+    regions: np.ndarray
+
+
+def block_candidates(sP: Summary, sQ: Summary, eps: float, l: int) -> BlockCandidates | None:
+    """The pre-test that keeps its work: the block matrix and regions, or None if no connection can exist.
+
+    Parameters
+    ----------
+    sP, sQ : Summary
+        Summaries of the two sequences.
+    eps : float
+        Frame matching threshold.
+    l : int
+        Minimum score in frames.
+
+    Returns
+    -------
+    BlockCandidates or None
+        None exactly when :func:`blocks_may_connect` is False; else what
+        :func:`wtsj_core.join_trusted` accepts as ``blocks`` to skip building them again.
+    """
+    if l > sP.n_frames or l > sQ.n_frames:
+        return None
+    B = block_matching_matrix(sP, sQ, eps)
+    regions = block_regions(B, sP, sQ, l)
+    return BlockCandidates(B, regions) if len(regions) else None
+
+
 def blocks_may_connect(sP: Summary, sQ: Summary, eps: float, l: int) -> bool:
     """Cheap pre-test of a pair: the block-level filter (Lemma 4.1) on block references alone.
 
@@ -172,10 +206,7 @@ def blocks_may_connect(sP: Summary, sQ: Summary, eps: float, l: int) -> bool:
     bool
         False if no l-connection can exist.
     """
-    if l > sP.n_frames or l > sQ.n_frames:
-        return False
-    B = block_matching_matrix(sP, sQ, eps)
-    return _candidate_regions(B, l, sP.lengths, sQ.lengths).shape[0] > 0
+    return block_candidates(sP, sQ, eps, l) is not None
 
 
 def matched_blocks_may_connect(blk_a, blk_b, len_a, len_b, l: int) -> bool:

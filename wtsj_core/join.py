@@ -11,7 +11,7 @@ from time import perf_counter
 import numba
 import numpy as np
 
-from .blockwise import block_matching_matrix, block_regions, region_matrix
+from .blockwise import BlockCandidates, block_matching_matrix, block_regions, region_matrix
 from .connection import Connection, connections_from_array
 from .filtering import _candidate_regions, _sorted_regions, whole_matrix_region
 from .flooding import flood_region, flood_region_counted
@@ -205,7 +205,7 @@ def _join_pairwise(P, Q, eps, l, method, use_filter) -> tuple[np.ndarray, JoinSt
 
 def join_trusted(
     P: np.ndarray, Q: np.ndarray, sP: Summary, sQ: Summary, eps: float, l: int, *,
-    method: str = "flood", use_filter: bool = True,
+    method: str = "flood", use_filter: bool = True, blocks: BlockCandidates | None = None,
 ) -> tuple[np.ndarray, JoinStats]:
     """Join two checked sequences block-wise with their summaries; nothing is re-checked.
 
@@ -228,6 +228,9 @@ def join_trusted(
         Refinement algorithm.
     use_filter : bool
         Run the filtering steps (default True).
+    blocks : BlockCandidates, optional
+        :func:`wtsj_core.blockwise.block_candidates` of these summaries, if the caller's pre-test
+        already made it (with ``use_filter``); the block matrix is then not built again.
 
     Returns
     -------
@@ -237,7 +240,7 @@ def join_trusted(
     stats = JoinStats(len(P), len(Q))
     if l > len(P) or l > len(Q):
         return _EMPTY.copy(), stats
-    return _finish(_join_blockwise(P, Q, sP, sQ, eps, l, method, use_filter, stats), stats)
+    return _finish(_join_blockwise(P, Q, sP, sQ, eps, l, method, use_filter, stats, blocks), stats)
 
 
 def _finish(rows: np.ndarray, stats: JoinStats) -> tuple[np.ndarray, JoinStats]:
@@ -246,13 +249,13 @@ def _finish(rows: np.ndarray, stats: JoinStats) -> tuple[np.ndarray, JoinStats]:
     return rows, stats
 
 
-def _join_blockwise(P, Q, sP: Summary, sQ: Summary, eps, l, method, use_filter, stats) -> np.ndarray:
+def _join_blockwise(P, Q, sP: Summary, sQ: Summary, eps, l, method, use_filter, stats, blocks=None) -> np.ndarray:
     stats.blocks_p, stats.blocks_q = sP.n_blocks, sQ.n_blocks
     t0 = perf_counter()
-    B = block_matching_matrix(sP, sQ, eps)
+    B = block_matching_matrix(sP, sQ, eps) if blocks is None else blocks.matrix
     stats.block_pairs_matched = int(B.sum(dtype=np.int64))
     t1 = perf_counter()
-    regions = block_regions(B, sP, sQ, l, use_filter)
+    regions = block_regions(B, sP, sQ, l, use_filter) if blocks is None or not use_filter else blocks.regions
     stats.block_regions = len(regions)
     stats.seconds["matrix"] += t1 - t0
     stats.seconds["filter"] += perf_counter() - t1

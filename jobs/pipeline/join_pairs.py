@@ -5,8 +5,9 @@ task per tile (:func:`tile_pairs`), so each task needs the features of two group
 them from the ``sequences`` Delta table once (through delta-rs, the table's current files only,
 see :func:`jobs.results.read_arrow`), checks and summarizes each once, and keeps them for all its
 pairs. Each pair first meets the compiled block-level pre-test
-(:func:`wtsj_core.blockwise.blocks_may_connect`, on block references alone); the pairs that pass
-are joined by the unchecked engine :func:`wtsj_core.join_trusted`. One result row per pair that
+(:func:`wtsj_core.blockwise.block_candidates`, on block references alone); the pairs that pass
+are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from the block matrix and
+regions the pre-test made. One result row per pair that
 passed says whether the frame-level filter left anything to refine and holds its connections.
 """
 from __future__ import annotations
@@ -19,9 +20,10 @@ import pandas as pd
 
 from wtsj_core import score_and_time_scale
 
-_CONNECTION = ("struct<a_start:int,a_end:int,b_start:int,b_end:int,score:int,time_scale:double,family:int,"
-               "representative:boolean>")
-PAIR_RESULTS = f"seq_a string, ver_a int, seq_b string, ver_b int, refined boolean, found array<{_CONNECTION}>"
+PAIR_RESULTS = ("seq_a string, ver_a int, seq_b string, ver_b int, pair_row boolean, refined boolean, "
+                "a_start int, a_end int, b_start int, b_end int, score int, time_scale double, family int, "
+                "representative boolean")
+_CONNECTION_COLUMNS = ("a_start", "a_end", "b_start", "b_end", "score", "time_scale", "family", "representative")
 
 
 def _features_of(out: str, seq_ids, versions: dict, runs) -> dict[str, np.ndarray]:
@@ -111,11 +113,12 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
     Returns
     -------
     pyspark.sql.DataFrame
-        :data:`PAIR_RESULTS` rows: ``refined`` is True when the frame-level filter kept a region
-        (the pair was refined), ``found`` holds its maximal l-connections (possibly none).
+        :data:`PAIR_RESULTS` rows: one per maximal l-connection, and one with null connection
+        columns per pair that passed and found none; ``pair_row`` is True on one row of each pair
+        that passed, ``refined`` when the frame-level filter kept a region (the pair was refined).
     """
     from wtsj_core import join_trusted, summarize
-    from wtsj_core.blockwise import blocks_may_connect
+    from wtsj_core.blockwise import block_candidates
     from wtsj_core.validation import check_sequence
 
     versions = {str(k): int(v) for k, v in versions.items()}
@@ -137,25 +140,74 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
                 prepared[seq_id] = (checked, summarize(checked, delta))
             return prepared[seq_id]
 
-        rows = []
+        results = _PairResults()
         for a, b in zip(pairs.seq_a, pairs.seq_b):
             (P, sP), (Q, sQ) = prepare(a), prepare(b)
-            if not blocks_may_connect(sP, sQ, eps, l):
+            blocks = block_candidates(sP, sQ, eps, l)
+            if blocks is None:
                 continue
-            found, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method)
-            rows.append((a, versions[a], b, versions[b], stats.regions > 0, _connection_dicts(P, Q, found, eps)))
-        if rows:
-            yield pd.DataFrame(rows, columns=["seq_a", "ver_a", "seq_b", "ver_b", "refined", "found"])
+            found, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method, blocks=blocks)
+            results.add(a, versions[a], b, versions[b], stats.regions > 0, P, Q, found, eps)
+        if results.pairs:
+            yield results.frame()
 
     return tile_pairs(pairs_df, groups).mapInPandas(join_batches, PAIR_RESULTS)
 
 
-def _connection_dicts(P, Q, rows: np.ndarray, eps: float) -> list[dict]:
-    families, representative = pair_families(P, Q, rows, eps)
-    score, time_scale = score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
-    return [{"a_start": int(r[0]), "a_end": int(r[1]), "b_start": int(r[2]), "b_end": int(r[3]),
-             "score": int(s), "time_scale": float(t), "family": int(f), "representative": bool(c)}
-            for r, s, t, f, c in zip(rows, score, time_scale, families, representative)]
+class _PairResults:
+    """The PAIR_RESULTS rows of one task, kept as column arrays until the task ends."""
+
+    def __init__(self):
+        self.pairs = 0
+        self._keys: list[tuple] = []  # (seq_a, ver_a, seq_b, ver_b, refined, rows of the pair)
+        self._rows: list[np.ndarray] = []
+        self._extra: list[np.ndarray] = []  # score, family, representative as int64 columns
+        self._scales: list[np.ndarray] = []
+
+    def add(self, a, ver_a, b, ver_b, refined: bool, P, Q, rows: np.ndarray, eps: float) -> None:
+        """Add one pair that passed the pre-test, with its maximal connections (possibly none)."""
+        self.pairs += 1
+        if len(rows):
+            families, representative = pair_families(P, Q, rows, eps)
+            score, time_scale = score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
+            self._rows.append(rows)
+            self._extra.append(np.stack([score, families, representative], axis=1).astype(np.int64))
+            self._scales.append(np.asarray(time_scale, dtype=np.float64))
+        self._keys.append((a, ver_a, b, ver_b, refined, max(1, len(rows)), len(rows) > 0))
+
+    def frame(self) -> pd.DataFrame:
+        """All rows added so far, one per connection and one per pair without any."""
+        keys = self._keys
+        counts = np.array([k[5] for k in keys], dtype=np.int64)
+        found = np.repeat(np.array([k[6] for k in keys], dtype=bool), counts)
+        pair_row = np.zeros(int(counts.sum()), dtype=bool)
+        pair_row[np.cumsum(counts) - counts] = True
+        rows = np.zeros((len(found), 4), dtype=np.int64)
+        extra = np.zeros((len(found), 3), dtype=np.int64)
+        scales = np.zeros(len(found))
+        if self._rows:
+            rows[found] = np.concatenate(self._rows)
+            extra[found] = np.concatenate(self._extra)
+            scales[found] = np.concatenate(self._scales)
+        missing = ~found
+
+        def nullable(values, dtype):
+            return pd.arrays.IntegerArray(values.astype(dtype), missing) if dtype != bool else \
+                pd.arrays.BooleanArray(values.astype(bool), missing)
+
+        return pd.DataFrame({
+            "seq_a": np.repeat(np.array([k[0] for k in keys], dtype=object), counts),
+            "ver_a": np.repeat(np.array([k[1] for k in keys], dtype=np.int32), counts),
+            "seq_b": np.repeat(np.array([k[2] for k in keys], dtype=object), counts),
+            "ver_b": np.repeat(np.array([k[3] for k in keys], dtype=np.int32), counts),
+            "pair_row": pair_row,
+            "refined": np.repeat(np.array([k[4] for k in keys], dtype=bool), counts),
+            **{name: nullable(rows[:, c], np.int32) for c, name in enumerate(_CONNECTION_COLUMNS[:4])},
+            "score": nullable(extra[:, 0], np.int32),
+            "time_scale": pd.arrays.FloatingArray(scales, missing),
+            "family": nullable(extra[:, 1], np.int32),
+            "representative": nullable(extra[:, 2], bool),
+        })
 
 
 def pair_families(P, Q, rows: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
@@ -214,8 +266,7 @@ def connection_rows(pair_results_df, eps: float, l: int, delta: float, run_id: s
     """
     from pyspark.sql import functions as F
 
-    found = pair_results_df.select("seq_a", "ver_a", "seq_b", "ver_b", F.explode("found").alias("c"))
+    found = pair_results_df.where(F.col("a_start").isNotNull())
     return found.select(
-        "seq_a", "ver_a", "seq_b", "ver_b", "c.a_start", "c.a_end", "c.b_start", "c.b_end", "c.score",
-        "c.time_scale", "c.family", "c.representative", F.lit(float(eps)).alias("eps"), F.lit(int(l)).alias("l"),
+        "seq_a", "ver_a", "seq_b", "ver_b", *_CONNECTION_COLUMNS, F.lit(float(eps)).alias("eps"), F.lit(int(l)).alias("l"),
         F.lit(float(delta)).alias("delta"), F.lit(run_id).alias("run_id"))

@@ -410,12 +410,13 @@ def _filter_and_join_step(run: _Run, library: _Library, candidates, partitions: 
     with run.stage("filter + join") as stage:
         results = run.cache.persist(join_candidate_pairs(
             candidates, run.out, j.eps, j.l, j.delta, j.method, partitions, library.versions, library.valid_runs))
+        first_row = F.col("pair_row").cast("long")
         counts = results.agg(
-            F.count("*").alias("passed"), F.sum(F.col("refined").cast("long")).alias("refined"),
-            F.sum((F.size("found") > 0).cast("long")).alias("connectable"),
-            F.sum(F.size("found").cast("long")).alias("connections")).first()
+            F.sum(first_row).alias("passed"), F.sum(first_row * F.col("refined").cast("long")).alias("refined"),
+            F.sum(first_row * F.col("a_start").isNotNull().cast("long")).alias("connectable"),
+            F.count("a_start").alias("connections")).first()
         s = run.summary
-        s.pairs_after_filter = int(counts.passed)
+        s.pairs_after_filter = int(counts.passed or 0)
         s.pairs_refined, s.connectable_pairs, s.connections = (int(counts.refined or 0), int(counts.connectable or 0),
                                                                int(counts.connections or 0))
         stage.rows_in, stage.rows_out = s.pairs_after_grid, s.connections
