@@ -330,6 +330,7 @@ def main(argv=None) -> int:
             s = first["summary"]
             args.json.write_text(json.dumps({
                 "job_seconds": first["seconds"], "peak_rss": first["peak_rss"], "frames": frames,
+                "sequences": first["summary"].sequences_total,
                 "stages": [vars(x) for x in s.stages], "loop_seconds": loop["loop_seconds"],
                 "per_pair": loop["per_pair"], "floor_seconds": floor["seconds"],
                 "floor_per_pair": floor["per_pair"], **{k: getattr(s, k) for k in (

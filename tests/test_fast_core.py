@@ -716,3 +716,33 @@ def test_join_from_the_pre_tests_blocks_equals_the_join(seed, m, n, l):
     else:
         assert join_trusted(P, Q, sP, sQ, 0.15, l, blocks=blocks)[0].tolist() == rows.tolist()
     assert sorted(map(tuple, rows.tolist())) == sorted(naive_l_eps_join(P, Q, 0.15, l))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 7), st.integers(1, 40), st.sampled_from([0.05, 0.1, 0.3]))
+def test_batched_pre_test_equals_the_pre_test_of_each_pair(seed, n_seqs, l, eps):
+    # Random walks, some shifted copies of others (so pairs pass), blocks of two radii.
+    from wtsj_core.blockwise import BlockBank, blocks_may_connect
+
+    rng = np.random.default_rng(seed)
+    walks = [np.cumsum(rng.normal(0, 0.04, (int(rng.integers(1, 90)), 4)), axis=0) for _ in range(n_seqs)]
+    walks += [w[int(rng.integers(0, max(1, len(w) // 2))):] + rng.normal(0, 0.01, 4) for w in walks[:2]]
+    for deltas in ([0.05] * len(walks), [[0.02, 0.08][k % 2] for k in range(len(walks))]):
+        summaries = [summarize(w, d) for w, d in zip(walks, deltas)]
+        a, b = np.meshgrid(np.arange(len(walks)), np.arange(len(walks)))
+        a, b = a.ravel(), b.ravel()
+        got = BlockBank(summaries, dims=int(rng.integers(1, 5))).may_connect(a, b, eps, l)
+        expected = [blocks_may_connect(summaries[i], summaries[j], eps, l) for i, j in zip(a, b)]
+        assert got.tolist() == expected
+
+
+def test_batched_pre_test_on_real_pairs(cmu_dir):
+    # Every real CMU trial: every pair, in both orders, as the join stage's tasks test them.
+    from wtsj_core.blockwise import BlockBank, blocks_may_connect
+
+    paths = sorted(p for _, p in iter_library(cmu_dir))
+    summaries = [summarize(load_features(p), 0.1) for p in paths]
+    a, b = np.meshgrid(np.arange(len(paths)), np.arange(len(paths)))
+    got = BlockBank(summaries).may_connect(a.ravel(), b.ravel(), 0.25, 60)
+    expected = [blocks_may_connect(summaries[i], summaries[j], 0.25, 60) for i, j in zip(a.ravel(), b.ravel())]
+    assert got.tolist() == expected and 0 < sum(expected) < len(expected)

@@ -13,11 +13,14 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from .block_pairs import block_threshold, pair_matrix
+from .block_pairs import SLACK, _squared_distances, block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
+from .grid import fit_projection, sample_rows
 from .matching import _squared_distance
 from .screened_distance import Screen, _gathered_distances32, _screened_match, _squared_distance32
 from .summary import Summary
+
+_BANK_AXES = 8  # projected dimensions of the batched pre-test's first, cheap test
 
 
 def block_matching_matrix(sP: Summary, sQ: Summary, eps: float) -> np.ndarray:
@@ -183,6 +186,152 @@ def block_candidates(sP: Summary, sQ: Summary, eps: float, l: int) -> BlockCandi
     B = block_matching_matrix(sP, sQ, eps)
     regions = block_regions(B, sP, sQ, l)
     return BlockCandidates(B, regions) if len(regions) else None
+
+
+class BlockBank:
+    """The block references and lengths of many summaries in flat arrays, for batched pre-tests.
+
+    The references are also projected on their leading principal axes: a projection never
+    lengthens a distance, so a block pair whose projections lie farther apart than the threshold
+    (widened by :data:`wtsj_core.block_pairs.SLACK`, as the grid's cells are) is outside it
+    without computing its full distance. Every other pair gets the full distance of
+    :func:`wtsj_core.block_pairs.pair_matrix`, so the block matrix is the same.
+
+    Parameters
+    ----------
+    summaries : sequence of Summary
+        All with the same feature count.
+    dims : int
+        Principal axes of the projection.
+    """
+
+    def __init__(self, summaries, dims: int = _BANK_AXES):
+        summaries = list(summaries)
+        counts = np.array([s.n_blocks for s in summaries], dtype=np.int64)
+        self.first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        self.count = counts
+        self.frames = np.array([s.n_frames for s in summaries], dtype=np.int64)
+        dim = summaries[0].refs.shape[1] if summaries else 0
+        refs = np.concatenate([s.refs for s in summaries]) if summaries else np.empty((0, dim))
+        self.refs = np.ascontiguousarray(refs, dtype=np.float64)
+        self.lengths = np.concatenate([s.lengths for s in summaries]) if summaries else np.empty(0, np.int64)
+        self.deltas = np.array([s.delta for s in summaries], dtype=np.float64)
+        if len(self.refs):
+            axes = fit_projection(sample_rows(self.refs), min(dims, self.refs.shape[1]))
+        else:
+            axes = np.zeros((0, dim))
+        self.projected = np.ascontiguousarray(self.refs @ axes.T)
+        self.projected_t = np.ascontiguousarray(self.projected.T)
+
+    def may_connect(self, a: np.ndarray, b: np.ndarray, eps: float, l: int) -> np.ndarray:
+        """The pre-test of :func:`blocks_may_connect` for pairs ``(a[k], b[k])`` of bank indices, in one call.
+
+        Parameters
+        ----------
+        a, b : numpy.ndarray
+            int64 indices into the summaries the bank was built from.
+        eps : float
+            Frame matching threshold.
+        l : int
+            Minimum score in frames.
+
+        Returns
+        -------
+        numpy.ndarray
+            bool per pair, equal to ``blocks_may_connect(summaries[a[k]], summaries[b[k]], eps, l)``.
+        """
+        a = np.ascontiguousarray(a, dtype=np.int64)
+        b = np.ascontiguousarray(b, dtype=np.int64)
+        limits = np.array([block_threshold(eps, self.deltas[i], self.deltas[j]) ** 2 for i, j in
+                           {(int(i), int(j)) for i, j in zip(a, b)}] or [0.0])
+        if not np.all(limits == limits[0]):
+            return np.array([self._one(int(i), int(j), eps, l) for i, j in zip(a, b)], dtype=bool)
+        out = np.zeros(len(a), dtype=np.bool_)
+        _batch_may_connect(self.refs, self.projected, self.projected_t, self.first, self.count, self.frames,
+                           self.lengths, a, b, float(limits[0]), float(limits[0]) * (1.0 + SLACK) ** 2, int(l), out)
+        return out
+
+    def _one(self, i: int, j: int, eps: float, l: int) -> bool:
+        if l > self.frames[i] or l > self.frames[j]:
+            return False
+        fi, fj = self.first[i], self.first[j]
+        B = pair_matrix(self.refs[fi: fi + self.count[i]], self.refs[fj: fj + self.count[j]],
+                        block_threshold(eps, self.deltas[i], self.deltas[j]))
+        lengths = self.lengths
+        return _candidate_regions(B, l, lengths[fi: fi + self.count[i]], lengths[fj: fj + self.count[j]]).shape[0] > 0
+
+
+@numba.njit(cache=True, nogil=True)
+def _batch_may_connect(refs, projected, projected_t, first, count, frames, lengths, pa, pb, limit2, far2, l, out):
+    # Per pair the block matrix exactly as pair_matrix builds it (same kernel, same sums) for the
+    # block pairs whose projections are within far2, 0 for the others (provably outside), then
+    # the block-level filter on it, as blocks_may_connect.
+    widest = 1
+    for k in range(count.shape[0]):
+        widest = max(widest, count[k])
+    scratch = np.empty(widest * widest, dtype=np.uint8)
+    acc = np.empty(widest)
+    for p in range(pa.shape[0]):
+        i = pa[p]
+        j = pb[p]
+        if l > frames[i] or l > frames[j]:
+            continue
+        m = count[i]
+        n = count[j]
+        B = scratch[: m * n].reshape((m, n))
+        lo = first[j]
+        for a in range(m):
+            row = first[i] + a
+            _squared_distances(projected[row], projected_t, lo, lo + n, acc)  # vectorised over t
+            for t in range(n):
+                B[a, t] = acc[t] <= far2
+            _squared_distances_where(refs, row, lo, n, B[a], acc)
+            for t in range(n):
+                if B[a, t]:
+                    B[a, t] = acc[t] <= limit2
+        row_w = lengths[first[i]: first[i] + m]
+        col_w = lengths[lo: lo + n]
+        # The filter's first split, without allocating: most pairs fail it.
+        if _has_weighted_run(B, row_w, col_w, l):
+            out[p] = _candidate_regions(B, l, row_w, col_w).shape[0] > 0
+
+
+@numba.njit(cache=True, nogil=True)
+def _has_weighted_run(B, row_w, col_w, l):
+    # True if B has a run of non-empty rows and a run of non-empty columns, each weighing >= l.
+    m, n = B.shape
+    best = 0
+    run = 0
+    for a in range(m):
+        seen = 0
+        for b in range(n):
+            seen |= B[a, b]
+        run = run + row_w[a] if seen else 0
+        best = max(best, run)
+    if best < l:
+        return False
+    best = 0
+    run = 0
+    for b in range(n):
+        seen = 0
+        for a in range(m):
+            seen |= B[a, b]
+        run = run + col_w[b] if seen else 0
+        best = max(best, run)
+    return best >= l
+
+
+@numba.njit(cache=True, nogil=True)
+def _squared_distances_where(refs, row, lo, n, wanted, acc):
+    # acc[t] = |refs[row] - refs[lo + t]|^2 for the wanted t only, summed in feature order as
+    # block_pairs._squared_distances sums it (the same value, bit for bit).
+    for t in range(n):
+        if wanted[t]:
+            total = 0.0
+            for k in range(refs.shape[1]):
+                diff = refs[row, k] - refs[lo + t, k]
+                total += diff * diff
+            acc[t] = total
 
 
 def blocks_may_connect(sP: Summary, sQ: Summary, eps: float, l: int) -> bool:

@@ -4,10 +4,10 @@ Pairs are grouped into tiles of sequence groups (``hash(seq_a) mod g``, ``hash(s
 task per tile (:func:`tile_pairs`), so each task needs the features of two groups only; it reads
 them from the ``sequences`` Delta table once (through delta-rs, the table's current files only,
 see :func:`jobs.results.read_arrow`), checks and summarizes each once, and keeps them for all its
-pairs. Each pair first meets the compiled block-level pre-test
-(:func:`wtsj_core.blockwise.block_candidates`, on block references alone); the pairs that pass
-are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from the block matrix and
-regions the pre-test made. One result row per pair that
+pairs. All its pairs first meet the block-level pre-test in one compiled call
+(:meth:`wtsj_core.blockwise.BlockBank.may_connect`, on block references alone); the pairs that
+pass are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from their block matrix and
+regions (:func:`wtsj_core.blockwise.block_candidates`). One result row per pair that
 passed says whether the frame-level filter left anything to refine and holds its connections.
 """
 from __future__ import annotations
@@ -118,7 +118,7 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
         that passed, ``refined`` when the frame-level filter kept a region (the pair was refined).
     """
     from wtsj_core import join_trusted, summarize
-    from wtsj_core.blockwise import block_candidates
+    from wtsj_core.blockwise import BlockBank, block_candidates
     from wtsj_core.validation import check_sequence
 
     versions = {str(k): int(v) for k, v in versions.items()}
@@ -141,11 +141,13 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
             return prepared[seq_id]
 
         results = _PairResults()
-        for a, b in zip(pairs.seq_a, pairs.seq_b):
+        names = sorted(set(pairs.seq_a) | set(pairs.seq_b))
+        index = {name: k for k, name in enumerate(names)}
+        bank = BlockBank([prepare(name)[1] for name in names])
+        passed = bank.may_connect(pairs.seq_a.map(index).to_numpy(), pairs.seq_b.map(index).to_numpy(), eps, l)
+        for a, b in zip(pairs.seq_a[passed], pairs.seq_b[passed]):
             (P, sP), (Q, sQ) = prepare(a), prepare(b)
-            blocks = block_candidates(sP, sQ, eps, l)
-            if blocks is None:
-                continue
+            blocks = block_candidates(sP, sQ, eps, l)  # the block matrix again, for the pairs that passed
             found, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method, blocks=blocks)
             results.add(a, versions[a], b, versions[b], stats.regions > 0, P, Q, found, eps)
         if results.pairs:
