@@ -132,12 +132,12 @@ def split_library(root: Path, sample: int | None, add: int, queries: int, seed: 
 
 
 # -- one job run ---------------------------------------------------------------------------------
-def run_job(spark, config, label: str) -> dict:
+def run_job(spark, config, label: str, partitions: int | None = None) -> dict:
     from jobs.pipeline.run import run_all_pairs
 
     with PeakMemory() as memory:
         started = time.perf_counter()
-        summary = run_all_pairs(spark, config, log=lambda line: print("    " + line))
+        summary = run_all_pairs(spark, config, partitions=partitions, log=lambda line: print("    " + line))
         wall = time.perf_counter() - started
     print(f"\n  {label}: {wall:.1f} s, peak memory of driver + JVM + Python workers {memory.peak / 2**30:.2f} GiB")
     print("  " + "\n  ".join(summary.lines()))
@@ -266,6 +266,7 @@ def main(argv=None) -> int:
     parser.add_argument("--isolate", action="store_true", help="synthetic: isolate families (best case)")
     parser.add_argument("--source", type=Path, default=DEFAULT_SOURCE, help="synthetic: real features to cut")
     parser.add_argument("--loop-pairs", type=int, default=2000, help="random pairs timed for the no-pruning loop")
+    parser.add_argument("--partitions", type=int, help="tasks of the join stage (default: the job's)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", type=Path, help="write the figures here")
     args = parser.parse_args(argv)
@@ -300,7 +301,7 @@ def main(argv=None) -> int:
         spark = build_session(f"local[{cores}]", conf=config.spark.conf)
         print(f"spark {spark.version} local[{cores}]; session start {time.perf_counter() - start:.1f} s")
         try:
-            first = run_job(spark, config, "first run")
+            first = run_job(spark, config, "first run", args.partitions)
             from jobs.results import read_table
 
             frames = int(read_table(config.out, "sequences", columns=["n_frames"]).n_frames.sum())
