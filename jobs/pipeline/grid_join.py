@@ -45,10 +45,12 @@ def fit_block_projection(blocks_df, dims: int, seed: int = 0, expected_rows: int
     from pyspark.sql import functions as F
 
     stride = max(1, (expected_rows or 0) // PROJECTION_SAMPLE)
+    # Ordered before the limit, so the sample (and the grid's pruning) is the same whatever the
+    # table's file and partition order.
     picked = blocks_df.where(F.pmod(F.xxhash64("seq_id", "block_idx", F.lit(seed)), F.lit(stride)) == 0)
-    refs = [r.ref for r in picked.select("ref").limit(PROJECTION_SAMPLE).collect()]
+    refs = [r.ref for r in picked.orderBy("seq_id", "block_idx").select("ref").limit(PROJECTION_SAMPLE).collect()]
     if not refs:
-        refs = [r.ref for r in blocks_df.select("ref").limit(PROJECTION_SAMPLE).collect()]
+        refs = [r.ref for r in blocks_df.orderBy("seq_id", "block_idx").select("ref").limit(PROJECTION_SAMPLE).collect()]
     return fit_projection(np.asarray(refs, dtype=np.float64), dims, seed)
 
 
