@@ -29,8 +29,10 @@ def test_resampling_equals_interpolating_each_coordinate_in_time(n, source, targ
     if out is motion:  # the same rate
         assert same_rate(source, target)
         return
-    # Within the recorded span (to a thousandth of a frame), and no frame short of its end.
-    assert times[-1] <= (n - 1) / source + 1e-3 / target and (n - 1) / source - times[-1] < 1 / target + 1e-9
+    # Within the recorded span (to a thousandth of a frame, inclusive: 30 -> 29.97 fps lands on it
+    # exactly, so allow float rounding), and no frame short of its end.
+    assert times[-1] <= (n - 1) / source + 1e-3 / target + 1e-12
+    assert (n - 1) / source - times[-1] < 1 / target + 1e-9
     recorded = np.arange(n) / source
     flat = motion.positions.reshape(n, -1)
     expected = np.stack([np.interp(times, recorded, flat[:, k]) for k in range(flat.shape[1])], axis=1)
