@@ -389,15 +389,42 @@ def _grid_step(run: _Run, library: _Library, blocks):
     j = run.config.join
     with run.stage("grid") as stage:
         total_frames = sum(library.frames.values())
-        projection = fit_block_projection(blocks, run.config.grid.dims, run.config.grid.seed,
-                                          expected_rows=total_frames // 8)
         incremental = len(library.new_ids) < len(library.versions)
+        projection = _stored_projection(run, library) if incremental else None
+        if projection is not None:
+            run.log("  grid: the projection of the latest finished run, reused")
+        else:
+            projection = fit_block_projection(blocks, run.config.grid.dims, run.config.grid.seed,
+                                              expected_rows=total_frames // 8)
         candidates = run.cache.persist(grid_candidate_pairs(
             run.spark, blocks, j.eps, j.delta, projection, library.new_ids if incremental else None,
             partitions=run.spark.sparkContext.defaultParallelism * 2))
         run.summary.pairs_after_grid = candidates.count()
         stage.rows_in, stage.rows_out = run.summary.pairs_considered, run.summary.pairs_after_grid
     return projection, candidates
+
+
+def _stored_projection(run: _Run, library: _Library):
+    # An incremental run reuses the grid projection of the latest finished run with the same delta
+    # and grid dimensions: any orthonormal projection keeps the grid exact (projections never
+    # lengthen a distance), and fitting one costs a Spark job. None if there is none to reuse.
+    import numpy as np
+
+    runs = tables.read_metadata(run.out, "runs", ["run_id", "status", "finished_at", "delta", "grid_dims",
+                                                  "projection"], filters=[("status", "=", "done")])
+    dims = run.config.grid.dims
+    usable = [r for r in runs.sort_values("finished_at", kind="stable").itertuples(index=False)
+              if r.run_id in library.valid_runs and r.delta == run.config.join.delta and r.grid_dims == dims
+              and r.projection is not None and len(r.projection) > 0]
+    if not usable:
+        return None
+    refs = tables.read_metadata(run.out, "blocks", ["ref"], filters=[
+        ("seq_id", "=", library.new_ids[0]), ("version", "=", library.versions[library.new_ids[0]]),
+        ("delta", "=", run.config.join.delta), ("block_idx", "=", 0)])
+    projection = np.asarray(usable[-1].projection, dtype=np.float64)
+    if not len(refs) or projection.size != dims * len(refs.ref.iloc[0]):
+        return None  # another feature dimension: fit anew
+    return projection.reshape(dims, -1)
 
 
 def _filter_and_join_step(run: _Run, library: _Library, candidates, partitions: int):
