@@ -45,12 +45,14 @@ def fit_block_projection(blocks_df, dims: int, seed: int = 0, expected_rows: int
     from pyspark.sql import functions as F
 
     stride = max(1, (expected_rows or 0) // PROJECTION_SAMPLE)
-    # Ordered before the limit, so the sample (and the grid's pruning) is the same whatever the
-    # table's file and partition order.
+    # The hash picks the same blocks whatever the table's file and partition order; sorted on the
+    # driver before the cut, the sample (and so the grid's pruning) is the same in every run.
     picked = blocks_df.where(F.pmod(F.xxhash64("seq_id", "block_idx", F.lit(seed)), F.lit(stride)) == 0)
-    refs = [r.ref for r in picked.orderBy("seq_id", "block_idx").select("ref").limit(PROJECTION_SAMPLE).collect()]
-    if not refs:
-        refs = [r.ref for r in blocks_df.orderBy("seq_id", "block_idx").select("ref").limit(PROJECTION_SAMPLE).collect()]
+    rows = picked.select("seq_id", "block_idx", "ref").collect()
+    if not rows:
+        rows = blocks_df.select("seq_id", "block_idx", "ref").collect()
+    rows.sort(key=lambda r: (r.seq_id, r.block_idx))
+    refs = [r.ref for r in rows[:PROJECTION_SAMPLE]]
     return fit_projection(np.asarray(refs, dtype=np.float64), dims, seed)
 
 
