@@ -207,6 +207,7 @@ class BlockBank:
 
     def __init__(self, summaries, dims: int = _BANK_AXES):
         summaries = list(summaries)
+        self._summaries = summaries
         counts = np.array([s.n_blocks for s in summaries], dtype=np.int64)
         self.first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
         self.count = counts
@@ -242,23 +243,16 @@ class BlockBank:
         """
         a = np.ascontiguousarray(a, dtype=np.int64)
         b = np.ascontiguousarray(b, dtype=np.int64)
-        limits = np.array([block_threshold(eps, self.deltas[i], self.deltas[j]) ** 2 for i, j in
-                           {(int(i), int(j)) for i, j in zip(a, b)}] or [0.0])
-        if not np.all(limits == limits[0]):
-            return np.array([self._one(int(i), int(j), eps, l) for i, j in zip(a, b)], dtype=bool)
+        if len(self.deltas) and not np.all(self.deltas == self.deltas[0]):
+            # Block radii differ, so the threshold differs per pair: one pair at a time.
+            return np.array([blocks_may_connect(self._summaries[i], self._summaries[j], eps, l)
+                             for i, j in zip(a, b)], dtype=bool)
+        delta = float(self.deltas[0]) if len(self.deltas) else 0.0
+        limit2 = block_threshold(eps, delta, delta) ** 2
         out = np.zeros(len(a), dtype=np.bool_)
         _batch_may_connect(self.refs, self.projected, self.projected_t, self.first, self.count, self.frames,
-                           self.lengths, a, b, float(limits[0]), float(limits[0]) * (1.0 + SLACK) ** 2, int(l), out)
+                           self.lengths, a, b, limit2, limit2 * (1.0 + SLACK) ** 2, int(l), out)
         return out
-
-    def _one(self, i: int, j: int, eps: float, l: int) -> bool:
-        if l > self.frames[i] or l > self.frames[j]:
-            return False
-        fi, fj = self.first[i], self.first[j]
-        B = pair_matrix(self.refs[fi: fi + self.count[i]], self.refs[fj: fj + self.count[j]],
-                        block_threshold(eps, self.deltas[i], self.deltas[j]))
-        lengths = self.lengths
-        return _candidate_regions(B, l, lengths[fi: fi + self.count[i]], lengths[fj: fj + self.count[j]]).shape[0] > 0
 
 
 @numba.njit(cache=True, nogil=True)
