@@ -18,10 +18,10 @@ from hypothesis import strategies as st
 from wtsj_core import join_matrix, join_sequences, join_trusted, summarize
 from wtsj_core.blockwise import block_matching_matrix, region_matrix
 from wtsj_core.flooding import flood_region
-from wtsj_core.maximal import _maximal_by_size, maximal_connections, maximal_rows
+from wtsj_core.maximal import maximal_by_size, maximal_connections, maximal_rows
 from wtsj_core.mocap import iter_library, load_features
-from wtsj_core.reach import _reach_and_opens, _reach_bounds, _startable_open_nodes
-from wtsj_core.screened_distance import _screened_match, screen_pair, screen_thresholds
+from wtsj_core.reach import reach_and_opens, reach_bounds
+from wtsj_core.screened_distance import screen_pair, screen_thresholds, screened_match
 from wtsj_core.validation import check_pair
 
 from .matrices import fed_block, random_matrices, structured_matrices
@@ -112,7 +112,7 @@ def test_maximal_rows_equal_naive(rows):
 @examples(100)
 @given(connection_rows(limit=4096))
 def test_maximal_by_size_with_an_unlimited_budget_equals_naive(rows):
-    kept, ok = _maximal_by_size(rows, 1 << 62)
+    kept, ok = maximal_by_size(rows, 1 << 62)
     assert ok
     assert sorted(map(tuple, kept.tolist())) == sorted(naive_maximal(rows.tolist()))
 
@@ -121,7 +121,7 @@ def test_maximal_by_size_with_an_unlimited_budget_equals_naive(rows):
 @given(connection_rows(limit=4096))
 def test_maximal_by_size_gives_up_over_a_tiny_budget(rows):
     # A second row (a duplicate too) already costs one comparison, more than a budget of 0.
-    kept, ok = _maximal_by_size(rows, 0)
+    kept, ok = maximal_by_size(rows, 0)
     assert ok == (len(rows) <= 1)
     if ok:
         assert sorted(map(tuple, kept.tolist())) == sorted(naive_maximal(rows.tolist()))
@@ -135,7 +135,7 @@ def test_maximal_rows_over_budget_falls_back_exactly():
     antichain = np.stack([t, t + 50, k - t, k - t + 50], axis=1)
     inner = antichain + np.array([1, -1, 1, -1])
     rows = np.ascontiguousarray(np.concatenate([inner, antichain])[::-1])
-    assert not _maximal_by_size(rows, 64 * len(rows) + (1 << 16))[1]
+    assert not maximal_by_size(rows, 64 * len(rows) + (1 << 16))[1]
     assert sorted(map(tuple, maximal_rows(rows).tolist())) == sorted(map(tuple, antichain.tolist()))
 
 
@@ -179,16 +179,33 @@ def brute_startable_opens(M, l, max_row, max_col):
     return sorted(found, key=lambda v: (v[0] + v[1], v[0]))
 
 
+def diagonal_startable_opens(A, l, max_row, max_col):
+    """Startable open nodes found by walking the anti-diagonals ``i + j = s`` in order, ``i`` rising."""
+    h, w = A.shape
+    found = []
+    for s in range(h + w - 1):
+        for i in range(max(0, s - w + 1), min(h, s + 1)):
+            j = s - i
+            if i > h - l or j > w - l or not A[i, j]:
+                continue
+            if (i > 0 and A[i - 1, j]) or (j > 0 and A[i, j - 1]) or (i > 0 and j > 0 and A[i - 1, j - 1]):
+                continue
+            if max_row[i, j] >= i + l - 1 and max_col[i, j] >= j + l - 1:
+                found.append((i, j))
+    return np.array(found, dtype=np.int64).reshape(-1, 2)
+
+
 @st.composite
 def small_structures(draw):
     M = draw(st.one_of(random_matrices(max_side=16), structured_matrices()))
     return M[:16, :16]
 
 
-def check_reach_and_opens(M, l):
+def checkreach_and_opens(M, l):
     A = np.ascontiguousarray(M, dtype=np.uint8)
     h, w = A.shape
-    max_row, max_col, opens = _reach_and_opens(A, l)
+    max_row, max_col, opens, nodes = reach_and_opens(A, l)
+    assert nodes == int(A.sum())
     assert max_row.shape == max_col.shape == (h + 1, w + 1)
     assert max_row.dtype == max_col.dtype == np.int32 and opens.dtype == np.int64
     for bound in (max_row, max_col):
@@ -198,25 +215,25 @@ def check_reach_and_opens(M, l):
     np.testing.assert_array_equal(max_row[:h, :w], ref_row)
     np.testing.assert_array_equal(max_col[:h, :w], ref_col)
     assert [tuple(v) for v in opens.tolist()] == brute_startable_opens(M, l, ref_row, ref_col)
-    # And exactly what the pair it replaces returns, order included.
-    old_row, old_col = _reach_bounds(A)
+    # And exactly what the dense bounds and the diagonal-order scan (the flood's former inputs) give.
+    old_row, old_col = reach_bounds(A)
     np.testing.assert_array_equal(max_row[:h, :w], old_row)
     np.testing.assert_array_equal(max_col[:h, :w], old_col)
-    old_opens = _startable_open_nodes(A, l, old_row, old_col)
+    old_opens = diagonal_startable_opens(A, l, old_row, old_col)
     assert old_opens.dtype == opens.dtype and np.array_equal(opens, old_opens)
 
 
 @examples(300)
 @given(small_structures(), st.integers(1, 18))
 def test_reach_and_opens_equal_brute_force_and_the_old_pair(M, l):
-    check_reach_and_opens(M, l)
+    checkreach_and_opens(M, l)
 
 
 @pytest.mark.parametrize("shape", [(1, 1), (1, 9), (9, 1), (16, 16), (5, 13)])
 def test_reach_and_opens_on_full_and_empty_matrices(shape):
     for M in (np.ones(shape, dtype=bool), np.zeros(shape, dtype=bool)):
         for l in range(1, max(shape) + 2):
-            check_reach_and_opens(M, l)
+            checkreach_and_opens(M, l)
 
 
 # -- flooding on adversarial run structures -----------------------------------------------------
@@ -385,7 +402,7 @@ def test_many_opens_cases_are_not_vacuous(name):
     # More than two batches of 64 startable open nodes at every l used below.
     M, _ = many_opens_case(name)
     for l in MANY_OPENS_L[name]:
-        assert len(_reach_and_opens(np.ascontiguousarray(M, dtype=np.uint8), l)[2]) > 128, (name, l)
+        assert len(reach_and_opens(np.ascontiguousarray(M, dtype=np.uint8), l)[2]) > 128, (name, l)
         assert many_opens_expected(name, l)
 
 
@@ -393,7 +410,7 @@ def test_comb_overflows_the_first_output_buffer():
     # Every open node reaches every tooth: more raw rows than flood_region first allocates.
     M, _ = many_opens_case("comb")
     A = np.ascontiguousarray(M, dtype=np.uint8)
-    n_open = len(_reach_and_opens(A, 1)[2])
+    n_open = len(reach_and_opens(A, 1)[2])
     assert len(flood_region(A, 1)) > 4096 + 16 * n_open
 
 
@@ -568,7 +585,7 @@ def test_screened_region_matrix_equals_plain_and_naive(PQ, delta_rel, seed):
     assert (screen is None) == (max(np.abs(P).max(), np.abs(Q).max()) > 1e15)
     if screen is not None:
         eps2 = eps * eps
-        got = [[_screened_match(P, Q, screen.P32, screen.Q32, i, j, eps2, screen.sure, screen.unsure)
+        got = [[screened_match(P, Q, screen.P32, screen.Q32, i, j, eps2, screen.sure, screen.unsure)
                 for j in range(len(Q))] for i in range(len(P))]
         np.testing.assert_array_equal(np.array(got, dtype=bool), M)
     scale = max(np.abs(P).max(), np.abs(Q).max(), 1e-300)

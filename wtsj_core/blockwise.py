@@ -17,7 +17,7 @@ from .block_pairs import SLACK, _squared_distances, block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
 from .grid import fit_projection, sample_rows
 from .matching import _squared_distance
-from .screened_distance import Screen, _gathered_distances32, _screened_match, _squared_distance32
+from .screened_distance import Screen, _gathered_distances32, screened_match, _squared_distance32
 from .summary import Summary
 
 _BANK_AXES = 8  # projected dimensions of the batched pre-test's first, cheap test
@@ -114,7 +114,7 @@ def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end,
                 for i in range(p_start[a], p_end[a] + 1):
                     for t in range(n_cols):
                         j = cols[t]
-                        out[i - row0, j - col0] = _screened_match(P, Q, P32, Q32, i, j, eps2, sure, unsure)
+                        out[i - row0, j - col0] = screened_match(P, Q, P32, Q32, i, j, eps2, sure, unsure)
     return computed
 
 

@@ -24,7 +24,7 @@ import numba
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from .reach import _reach_opens_nodes
+from .reach import reach_and_opens
 
 _BATCH = 64  # bits per label word: the most floods one sweep can carry
 _ZERO = np.uint64(0)
@@ -177,7 +177,7 @@ def flood_region(A, l, batch=_BATCH):
 @numba.njit(cache=True, nogil=True)
 def flood_region_counted(A, l, batch=_BATCH):
     """:func:`flood_region`, also returning the region's node count: ``(rows, nodes)``."""
-    max_row, max_col, opens, nodes = _reach_opens_nodes(A, l)
+    max_row, max_col, opens, nodes = reach_and_opens(A, l)
     capacity = 4096 + 16 * opens.shape[0]  # rarely exceeded: a retry re-runs the sweeps
     while True:
         out = np.empty((capacity, 4), dtype=np.int64)

@@ -76,13 +76,26 @@ def maximal_pairwise(rows):
 
 
 @numba.njit(cache=True, nogil=True)
-def _maximal_by_size(rows, budget):
+def maximal_by_size(rows, budget):
+    """Maximal rows by size order, giving up after ``budget`` comparisons (the fast path of :func:`maximal_rows`).
+
+    Parameters
+    ----------
+    rows : numpy.ndarray
+        ``(k, 4)`` int64 ``(p_start, p_end, q_start, q_end)``, non-negative; duplicates allowed.
+    budget : int
+        Most row comparisons to spend.
+
+    Returns
+    -------
+    tuple
+        ``(kept, True)`` with the maximal distinct rows in no particular order, or
+        ``(anything, False)`` once the budget ran out.
+    """
     # Rows taken by size (p_end - p_start + q_end - q_start) descending, a counting sort: a dominator
     # is at least as large, so it comes first and each row need only be compared with the kept rows
     # before it (a duplicate of a kept row counts as dominated by it). The kept row that last
-    # dominated something is tried first (neighbouring rows tend to share a dominator). Returns
-    # (kept rows, True), or (anything, False) once more than ``budget`` comparisons were needed,
-    # for the caller to use the Fenwick sweep instead.
+    # dominated something is tried first (neighbouring rows tend to share a dominator).
     k = rows.shape[0]
     largest = 0
     for t in range(k):
@@ -141,7 +154,7 @@ def maximal_rows(rows: np.ndarray) -> np.ndarray:
         ``(r, 4)`` int64, the same rows as :func:`maximal_connections`, possibly in another order.
     """
     if rows.shape[0] and rows.min() >= 0:
-        kept, done = _maximal_by_size(np.ascontiguousarray(rows, dtype=np.int64), 64 * rows.shape[0] + (1 << 16))
+        kept, done = maximal_by_size(np.ascontiguousarray(rows, dtype=np.int64), 64 * rows.shape[0] + (1 << 16))
         if done:
             return kept
     return maximal_connections(rows)

@@ -12,7 +12,8 @@ import numpy as np
 
 
 @numba.njit(cache=True, nogil=True)
-def _reach_bounds(A):
+def reach_bounds(A):
+    """Reach bounds of every node of ``A``: ``(max_row, max_col)``, ``(h, w)`` int32, -1 off the nodes."""
     h, w = A.shape
     max_row = np.full((h, w), -1, dtype=np.int32)
     max_col = np.full((h, w), -1, dtype=np.int32)
@@ -37,23 +38,22 @@ def _reach_bounds(A):
 
 
 @numba.njit(cache=True, nogil=True)
-def _reach_and_opens(A, l):
-    """Reach bounds of every node and the open nodes that can start an l-connection.
-
-    Returns ``(max_row, max_col, opens)`` of :func:`_reach_opens_nodes`.
-    """
-    max_row, max_col, opens, _ = _reach_opens_nodes(A, l)
-    return max_row, max_col, opens
-
-
-@numba.njit(cache=True, nogil=True)
-def _reach_opens_nodes(A, l):
+def reach_and_opens(A, l):
     """One backward pass: reach bounds, startable open nodes and the node count of a region.
 
-    Returns ``(max_row, max_col, opens, nodes)``: ``(h + 1, w + 1)`` int32 bounds (-1 off the
-    nodes and on the padding row and column), ``(k, 2)`` int64 open nodes that can start an
-    l-connection sorted by ``(i + j, i)`` as :func:`_startable_open_nodes` returns them, and the
-    number of nodes.
+    Parameters
+    ----------
+    A : numpy.ndarray
+        C-contiguous uint8 0/1 matching matrix of the region.
+    l : int
+        Minimum score, ``>= 1``.
+
+    Returns
+    -------
+    tuple
+        ``(max_row, max_col, opens, nodes)``: ``(h + 1, w + 1)`` int32 bounds (-1 off the nodes
+        and on the padding row and column), ``(k, 2)`` int64 open nodes that can start an
+        l-connection sorted by ``(i + j, i)``, and the number of nodes.
     """
     h, w = A.shape
     max_row = np.empty((h + 1, w + 1), dtype=np.int32)
@@ -127,25 +127,3 @@ def _is_open(A, i, j):
     if i > 0 and j > 0 and A[i - 1, j - 1]:
         return False
     return True
-
-
-@numba.njit(cache=True, nogil=True)
-def _startable_open_nodes(A, l, max_row, max_col):
-    # Open nodes that can start an l-connection, sorted by (i + j, i).
-    h, w = A.shape
-    count = 0
-    for i in range(max(0, h - l + 1)):
-        for j in range(max(0, w - l + 1)):
-            if A[i, j] and _is_open(A, i, j) and max_row[i, j] >= i + l - 1 and max_col[i, j] >= j + l - 1:
-                count += 1
-    nodes = np.empty((count, 2), dtype=np.int64)
-    k = 0
-    for s in range(h + w - 1):
-        for i in range(max(0, s - w + 1), min(h, s + 1)):
-            j = s - i
-            if i <= h - l and j <= w - l and A[i, j] and _is_open(A, i, j):
-                if max_row[i, j] >= i + l - 1 and max_col[i, j] >= j + l - 1:
-                    nodes[k, 0] = i
-                    nodes[k, 1] = j
-                    k += 1
-    return nodes

@@ -171,8 +171,27 @@ def _gathered_distances32(P32, i, Q32, cols, n_cols, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def _screened_match(P, Q, P32, Q32, i, j, eps2, sure, unsure):
-    # 1 if frames i of P and j of Q match under the exact rule, else 0.
+def screened_match(P, Q, P32, Q32, i, j, eps2, sure, unsure):
+    """Whether frame ``i`` of P and frame ``j`` of Q match, decided through the float32 screen.
+
+    Parameters
+    ----------
+    P, Q : numpy.ndarray
+        Checked float64 frames.
+    P32, Q32 : numpy.ndarray
+        Their :func:`float32_frames`.
+    i, j : int
+        Frame indices.
+    eps2 : float
+        ``eps ** 2``.
+    sure, unsure : float
+        :func:`screen_thresholds` of the pair.
+
+    Returns
+    -------
+    numpy.uint8
+        1 for a match under the exact float64 rule, else 0.
+    """
     value = _squared_distance32(P32, i, Q32, j)
     if value <= sure:
         return np.uint8(1)

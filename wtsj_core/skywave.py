@@ -13,7 +13,7 @@ import numba
 import numpy as np
 
 from .growable import _append_row4, _ensure_capacity
-from .reach import _is_closed, _reach_bounds
+from .reach import _is_closed, reach_bounds
 
 
 @numba.njit(cache=True, nogil=True)
@@ -45,7 +45,7 @@ def skywave_region(A, l):
         ``(k, 4)`` int64 closed l-connections in region coordinates, as :func:`flood_region`.
     """
     h, w = A.shape
-    max_row, max_col = _reach_bounds(A)
+    max_row, max_col = reach_bounds(A)
     out = np.empty((16, 4), dtype=np.int64)
     n_out = 0
     prev_start = np.zeros(w, dtype=np.int64)
