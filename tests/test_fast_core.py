@@ -27,6 +27,7 @@ from wtsj_core.validation import check_pair
 from .matrices import fed_block, random_matrices, structured_matrices
 from .mocap_helpers import SHARED_CMU
 from .naive import (
+    naive_close_pairs,
     naive_closed_connections,
     naive_join_matrix,
     naive_l_eps_join,
@@ -763,3 +764,62 @@ def test_batched_pre_test_on_real_pairs(cmu_dir):
     got = BlockBank(summaries).may_connect(a.ravel(), b.ravel(), 0.25, 60)
     expected = [blocks_may_connect(summaries[i], summaries[j], 0.25, 60) for i, j in zip(a.ravel(), b.ravel())]
     assert got.tolist() == expected and 0 < sum(expected) < len(expected)
+
+
+def _bank_candidates_match(summaries, a, b, eps, l, dims):
+    # The bank's candidates against block_candidates pair by pair, and its matrix against the
+    # naive block pairs within the threshold (the definition, summed feature by feature).
+    from wtsj_core.block_pairs import block_threshold
+    from wtsj_core.blockwise import BlockBank, block_candidates
+
+    got = BlockBank(summaries, dims=dims).candidates(a, b, eps, l)
+    for k, (i, j) in enumerate(zip(a, b)):
+        expected = block_candidates(summaries[i], summaries[j], eps, l)
+        assert (got[k] is None) == (expected is None), (i, j)
+        if expected is not None:
+            assert got[k].matrix.tolist() == expected.matrix.tolist()
+            assert got[k].regions.tolist() == expected.regions.tolist()
+            sP, sQ = summaries[i], summaries[j]
+            close = naive_close_pairs(sP.refs, sQ.refs, block_threshold(eps, sP.delta, sQ.delta))
+            assert sorted(zip(*np.nonzero(got[k].matrix))) == sorted(close)
+    return sum(c is not None for c in got)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 6), st.integers(1, 30),
+       st.sampled_from([1e-200, 1e-30, 1.0, 1e12, 1e17, 1e30]))
+def test_bank_candidates_equal_block_candidates_at_any_scale(seed, n_seqs, l, scale):
+    # Scales beyond float32's range (1e17, 1e30: the float32 screens must stand aside) and below
+    # its normal range (1e-30, 1e-200), with pairs placed one rounding step either side of the
+    # block threshold: copies shifted by exactly the threshold, and by it times (1 +- 2**-52).
+    from wtsj_core.block_pairs import block_threshold
+
+    rng = np.random.default_rng(seed)
+    eps, delta = 0.2 * scale, 0.05 * scale
+    walks = [np.cumsum(rng.normal(0, 0.04 * scale, (int(rng.integers(1, 70)), 3)), axis=0) for _ in range(n_seqs)]
+    summaries = [summarize(w, delta) for w in walks]
+    limit = block_threshold(eps, delta, delta)
+    direction = rng.normal(size=3)
+    direction /= np.linalg.norm(direction)
+    for factor in (1.0, 1.0 - 2.0**-52, 1.0 + 2.0**-52):
+        base = summaries[0]
+        shifted = summarize(walks[0] + direction * limit * factor, delta)
+        summaries.append(shifted if shifted.n_blocks == base.n_blocks else base)
+    n = len(summaries)
+    a, b = np.meshgrid(np.arange(n), np.arange(n))
+    _bank_candidates_match(summaries, a.ravel(), b.ravel(), eps, l, dims=int(rng.integers(1, 4)))
+
+
+def test_bank_candidates_on_real_pairs(cmu_dir):
+    # Every pair of the real CMU trials in both orders, and 300 random pairs of the Bandai
+    # sample: matrices and regions equal block_candidates and the naive block pairs.
+    paths = sorted(p for _, p in iter_library(cmu_dir))
+    summaries = [summarize(load_features(p), 0.1) for p in paths]
+    a, b = np.meshgrid(np.arange(len(paths)), np.arange(len(paths)))
+    kept = _bank_candidates_match(summaries, a.ravel(), b.ravel(), 0.25, 60, dims=8)
+    assert 0 < kept < a.size
+    bandai = sorted(BANDAI.glob("*.bvh"))[:40]
+    summaries = [summarize(load_features(p, frame_rate=120), 0.1) for p in bandai]
+    rng = np.random.default_rng(5)
+    a, b = rng.integers(0, len(bandai), 300), rng.integers(0, len(bandai), 300)
+    assert 0 < _bank_candidates_match(summaries, a, b, 0.25, 60, dims=8) < 300

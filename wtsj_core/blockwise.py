@@ -16,8 +16,9 @@ import numpy as np
 from .block_pairs import SLACK, _squared_distances, block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
 from .grid import fit_projection, sample_rows
-from .matching import _squared_distance
-from .screened_distance import Screen, _gathered_distances32, screened_match, _squared_distance32
+from .matching import FLOAT32_SAFE_MAGNITUDE, _squared_distance
+from .screened_distance import (Screen, _gathered_distances32, _padded32, _squared_distance32, screen_thresholds,
+                                screened_match)
 from .summary import Summary
 
 _BANK_AXES = 8  # projected dimensions of the batched pre-test's first, cheap test
@@ -191,10 +192,12 @@ def block_candidates(sP: Summary, sQ: Summary, eps: float, l: int) -> BlockCandi
 class BlockBank:
     """The block references and lengths of many summaries in flat arrays, for batched pre-tests.
 
-    The references are also projected on their leading principal axes: a projection never
-    lengthens a distance, so a block pair whose projections lie farther apart than the threshold
-    (widened by :data:`wtsj_core.block_pairs.SLACK`, as the grid's cells are) is outside it
-    without computing its full distance. Every other pair gets the full distance of
+    The references are also projected on their leading principal axes, and each summary keeps the
+    bounding box of its projected references. A projection never lengthens a distance, so a block
+    farther from the other summary's box than the threshold (widened by
+    :data:`wtsj_core.block_pairs.SLACK`, as the grid's cells are) matches none of its blocks, and
+    a block pair whose projections lie farther apart matches neither; neither costs a full
+    distance. Every other block pair gets the full distance of
     :func:`wtsj_core.block_pairs.pair_matrix`, so the block matrix is the same.
 
     Parameters
@@ -222,7 +225,71 @@ class BlockBank:
         else:
             axes = np.zeros((0, dim))
         self.projected = np.ascontiguousarray(self.refs @ axes.T)
-        self.projected_t = np.ascontiguousarray(self.projected.T)
+        self.box_low, self.box_high = _projected_boxes(self.projected, self.first, self.count)
+        # Float32 copies screen both distance tests; a rounding band is decided in float64.
+        self.refs32, largest, self._norm = _padded32(self.refs)
+        self.projected32_t = np.ascontiguousarray(self.projected.T, dtype=np.float32)
+        self._float32_safe = largest <= FLOAT32_SAFE_MAGNITUDE
+
+    def _thresholds(self, limit: float, far: float) -> tuple[float, float, float]:
+        # (sure, unsure) of the full float32 distance against limit, and the float32 projected
+        # distance above which a block pair is outside far (inf when float32 could overflow).
+        if not self._float32_safe:
+            return -1.0, np.inf, np.inf
+        sure, unsure = screen_thresholds(self.refs.shape[1], self._norm, self._norm, limit)
+        projected_far = screen_thresholds(self.projected.shape[1], self._norm, self._norm, far)[1]
+        return sure, unsure, projected_far
+
+    def candidates(self, a: np.ndarray, b: np.ndarray, eps: float, l: int) -> list[BlockCandidates | None]:
+        """:func:`block_candidates` of the pairs ``(a[k], b[k])`` of bank indices, screened in one call.
+
+        Parameters
+        ----------
+        a, b : numpy.ndarray
+            int64 indices into the summaries the bank was built from.
+        eps : float
+            Frame matching threshold.
+        l : int
+            Minimum score in frames.
+
+        Returns
+        -------
+        list of BlockCandidates or None
+            Per pair, equal to ``block_candidates(summaries[a[k]], summaries[b[k]], eps, l)``: None
+            where no connection can exist, else the block matrix and regions the join starts from.
+        """
+        a = np.ascontiguousarray(a, dtype=np.int64)
+        b = np.ascontiguousarray(b, dtype=np.int64)
+        found: list[BlockCandidates | None] = [None] * len(a)
+        if len(self.deltas) and not np.all(self.deltas == self.deltas[0]):
+            # Block radii differ, so the threshold differs per pair: one pair at a time.
+            for k, (i, j) in enumerate(zip(a, b)):
+                found[k] = block_candidates(self._summaries[i], self._summaries[j], eps, l)
+            return found
+        delta = float(self.deltas[0]) if len(self.deltas) else 0.0
+        limit = block_threshold(eps, delta, delta)
+        sure, unsure, projected_far = self._thresholds(limit, limit * (1.0 + SLACK))
+        widest = int(self.count.max()) if len(self.count) else 1
+        offsets = np.full(len(a), -1, dtype=np.int64)
+        start = 0
+        while start < len(a):
+            # A fresh buffer holds the block matrices of the pairs that pass the screen (the
+            # candidates keep views of it); when it is full, the kernel stops there.
+            matrices = np.empty(max(widest * widest, _SCREEN_BUFFER), dtype=np.uint8)
+            stop = _screen_pairs(self.refs, self.refs32, self.projected, self.projected32_t, self.box_low,
+                                 self.box_high, self.first, self.count, self.frames, self.lengths, a, b, start,
+                                 limit * limit, (limit * (1.0 + SLACK)) ** 2, sure, unsure, projected_far,
+                                 int(l), matrices, offsets)
+            for k in np.flatnonzero(offsets[start:stop] >= 0) + start:
+                i, j = a[k], b[k]
+                m, n = self.count[i], self.count[j]
+                B = matrices[offsets[k]: offsets[k] + m * n].reshape(m, n)
+                regions = _candidate_regions(B, l, self.lengths[self.first[i]: self.first[i] + m],
+                                             self.lengths[self.first[j]: self.first[j] + n])
+                if len(regions):
+                    found[k] = BlockCandidates(B, _sorted_regions(regions))
+            start = stop
+        return found
 
     def may_connect(self, a: np.ndarray, b: np.ndarray, eps: float, l: int) -> np.ndarray:
         """The pre-test of :func:`blocks_may_connect` for pairs ``(a[k], b[k])`` of bank indices, in one call.
@@ -241,78 +308,146 @@ class BlockBank:
         numpy.ndarray
             bool per pair, equal to ``blocks_may_connect(summaries[a[k]], summaries[b[k]], eps, l)``.
         """
-        a = np.ascontiguousarray(a, dtype=np.int64)
-        b = np.ascontiguousarray(b, dtype=np.int64)
-        if len(self.deltas) and not np.all(self.deltas == self.deltas[0]):
-            # Block radii differ, so the threshold differs per pair: one pair at a time.
-            return np.array([blocks_may_connect(self._summaries[i], self._summaries[j], eps, l)
-                             for i, j in zip(a, b)], dtype=bool)
-        delta = float(self.deltas[0]) if len(self.deltas) else 0.0
-        limit2 = block_threshold(eps, delta, delta) ** 2
-        out = np.zeros(len(a), dtype=np.bool_)
-        _batch_may_connect(self.refs, self.projected, self.projected_t, self.first, self.count, self.frames,
-                           self.lengths, a, b, limit2, limit2 * (1.0 + SLACK) ** 2, int(l), out)
-        return out
+        return np.array([c is not None for c in self.candidates(a, b, eps, l)], dtype=bool)
+
+
+_SCREEN_BUFFER = 1 << 22  # bytes of block matrices kept per screening call
 
 
 @numba.njit(cache=True, nogil=True)
-def _batch_may_connect(refs, projected, projected_t, first, count, frames, lengths, pa, pb, limit2, far2, l, out):
-    # Per pair the block matrix exactly as pair_matrix builds it (same kernel, same sums) for the
-    # block pairs whose projections are within far2, 0 for the others (provably outside), then
-    # the block-level filter on it, as blocks_may_connect.
+def _projected_boxes(projected, first, count):
+    # Per summary the bounding box of its projected references (empty summaries: an empty box).
+    n, k = count.shape[0], projected.shape[1]
+    low = np.full((n, k), np.inf)
+    high = np.full((n, k), -np.inf)
+    for s in range(n):
+        for r in range(first[s], first[s] + count[s]):
+            for c in range(k):
+                low[s, c] = min(low[s, c], projected[r, c])
+                high[s, c] = max(high[s, c], projected[r, c])
+    return low, high
+
+
+@numba.njit(cache=True, nogil=True)
+def _near_box(projected, first, m, low, high, s, far2, out):
+    # out[a] = 1 if block a's projection lies within far2 of summary s's box. The distance to the
+    # box is, coordinate by coordinate, at most the distance to any projection inside it, and
+    # rounding is monotone, so it never exceeds the computed distance to any of them.
+    for a in range(m):
+        total = 0.0
+        for c in range(projected.shape[1]):
+            x = projected[first + a, c]
+            gap = max(low[s, c] - x, x - high[s, c], 0.0)
+            total += gap * gap
+        out[a] = total <= far2
+
+
+@numba.njit(cache=True, nogil=True)
+def _run_reaches(flags, weights, l):
+    # True if flags holds a run of set entries whose weights sum to at least l.
+    run = 0
+    for k in range(flags.shape[0]):
+        if flags[k]:
+            run += weights[k]
+            if run >= l:
+                return True
+        else:
+            run = 0
+    return False
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _projected_distances32(x, YT, lo, n, acc):
+    # acc[t] = float32 squared distance of x to column lo + t of YT, summed in any order.
+    for t in range(n):
+        acc[t] = 0.0
+    for k in range(x.shape[0]):
+        xk = x[k]
+        row = YT[k]
+        for t in range(n):
+            diff = xk - row[lo + t]
+            acc[t] += diff * diff
+
+
+@numba.njit(cache=True, nogil=True)
+def _screen_pairs(refs, refs32, projected, projected32_t, low, high, first, count, frames, lengths, pa, pb, start,
+                  limit2, far2, sure, unsure, projected_far, l, matrices, offsets):
+    # From pair `start` on, the block matrix of each pair exactly as pair_matrix builds it (a
+    # float64 sum in feature order within limit2), in three rising costs, each keeping a superset
+    # of the next: blocks near the other summary's box (within far2), then block pairs whose
+    # float32 projected distance is not above projected_far, then the full distance: float32,
+    # with the band between sure and unsure summed again exactly. The filter's first split needs
+    # a run of non-empty rows and one of non-empty columns, each weighing >= l; a pair whose
+    # superset has none is out. Pairs that keep both get their matrix written at offsets[p].
+    # Returns the pair after the last one screened: the buffer has room for every pair before it.
     widest = 1
     for k in range(count.shape[0]):
         widest = max(widest, count[k])
-    scratch = np.empty(widest * widest, dtype=np.uint8)
-    acc = np.empty(widest)
-    for p in range(pa.shape[0]):
+    acc = np.empty(widest, dtype=np.float32)
+    x = np.empty(projected.shape[1], dtype=np.float32)
+    row_any = np.empty(widest, dtype=np.uint8)
+    col_any = np.empty(widest, dtype=np.uint8)
+    used = 0
+    for p in range(start, pa.shape[0]):
         i = pa[p]
         j = pb[p]
         if l > frames[i] or l > frames[j]:
             continue
         m = count[i]
         n = count[j]
-        B = scratch[: m * n].reshape((m, n))
+        if used + m * n > matrices.shape[0]:
+            return p
+        fi = first[i]
         lo = first[j]
+        row_w = lengths[fi: fi + m]
+        col_w = lengths[lo: lo + n]
+        _near_box(projected, fi, m, low, high, j, far2, row_any)
+        if not _run_reaches(row_any[:m], row_w, l):
+            continue
+        _near_box(projected, lo, n, low, high, i, far2, col_any)
+        if not _run_reaches(col_any[:n], col_w, l):
+            continue
+        B = matrices[used: used + m * n].reshape((m, n))
+        col_any[:n] = 0
         for a in range(m):
-            row = first[i] + a
-            _squared_distances(projected[row], projected_t, lo, lo + n, acc)  # vectorised over t
+            if not row_any[a]:
+                B[a, :] = 0
+                continue
+            for c in range(x.shape[0]):
+                x[c] = projected32_t[c, fi + a]
+            _projected_distances32(x, projected32_t, lo, n, acc)
+            seen = 0
             for t in range(n):
-                B[a, t] = acc[t] <= far2
-            _squared_distances_where(refs, row, lo, n, B[a], acc)
+                near = not acc[t] > projected_far  # NaN (overflow) stays in
+                B[a, t] = near
+                seen |= near
+                col_any[t] |= near
+            row_any[a] = seen
+        if not (_run_reaches(row_any[:m], row_w, l) and _run_reaches(col_any[:n], col_w, l)):
+            continue
+        col_any[:n] = 0
+        for a in range(m):
+            if not row_any[a]:
+                continue
+            seen = 0
             for t in range(n):
                 if B[a, t]:
-                    B[a, t] = acc[t] <= limit2
-        row_w = lengths[first[i]: first[i] + m]
-        col_w = lengths[lo: lo + n]
-        # The filter's first split, without allocating: most pairs fail it.
-        if _has_weighted_run(B, row_w, col_w, l):
-            out[p] = _candidate_regions(B, l, row_w, col_w).shape[0] > 0
-
-
-@numba.njit(cache=True, nogil=True)
-def _has_weighted_run(B, row_w, col_w, l):
-    # True if B has a run of non-empty rows and a run of non-empty columns, each weighing >= l.
-    m, n = B.shape
-    best = 0
-    run = 0
-    for a in range(m):
-        seen = 0
-        for b in range(n):
-            seen |= B[a, b]
-        run = run + row_w[a] if seen else 0
-        best = max(best, run)
-    if best < l:
-        return False
-    best = 0
-    run = 0
-    for b in range(n):
-        seen = 0
-        for a in range(m):
-            seen |= B[a, b]
-        run = run + col_w[b] if seen else 0
-        best = max(best, run)
-    return best >= l
+                    value = _squared_distance32(refs32, fi + a, refs32, lo + t)
+                    if value <= sure:
+                        within = True
+                    elif value > unsure:
+                        within = False
+                    else:
+                        within = _squared_distance(refs, fi + a, refs, lo + t) <= limit2
+                    B[a, t] = within
+                    seen |= within
+                    col_any[t] |= within
+            row_any[a] = seen
+        if not (_run_reaches(row_any[:m], row_w, l) and _run_reaches(col_any[:n], col_w, l)):
+            continue
+        offsets[p] = used
+        used += m * n
+    return pa.shape[0]
 
 
 @numba.njit(cache=True, nogil=True)
