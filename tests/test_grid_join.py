@@ -21,7 +21,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from jobs.pipeline.grid_join import fit_block_projection, grid_candidate_pairs, row_shares
+from jobs.pipeline.grid_join import fit_block_projection, grid_candidate_pairs, tile_candidates
+from jobs.pipeline.tiles import tile_groups, tile_sequences
 from wtsj_core.grid import cell_side, neighbour_cell_pairs
 from jobs.results_folder.schemas import BLOCKS, column_names
 from wtsj_core import summarize
@@ -237,15 +238,62 @@ def test_grid_join_on_adversarial_boundary_clouds(spark, case):
     check_grid(grid_pairs(spark, refs, projection, partitions=parts), refs, projection)
 
 
-@given(n=st.integers(1, 300), parts=st.integers(1, 40))
-def test_row_shares_cover_every_row_once_with_balanced_pairs(n, parts):
-    shares = row_shares(n, parts)
-    assert [a for a, _ in shares] == [0] + [b for _, b in shares[:-1]] and shares[-1][1] == n
-    assert len(shares) <= parts and all(a < b for a, b in shares)
-    # Balance: a task tests the pairs (a, b > a) of its rows. No share exceeds an equal split of
-    # all pairs by as much as one row's pairs (rows are not split).
-    pairs = [sum(n - 1 - a for a in range(first, last)) for first, last in shares]
-    assert max(pairs) <= n * (n - 1) / 2 / parts + (n - 1)
+def naive_cell_pairs(cells_by_seq: dict, new=None) -> set:
+    """Pairs with a cell of one equal or adjacent (Chebyshev distance <= 1) to a cell of the other."""
+    def near(x, y):
+        return max(abs(int(u) - int(v)) for u, v in zip(x.split(","), y.split(","))) <= 1
+
+    ids = sorted(cells_by_seq)
+    return {(a, b) for k, a in enumerate(ids) for b in ids[k + 1:]
+            if (new is None or a in new or b in new)
+            and any(near(x, y) for x in cells_by_seq[a] for y in cells_by_seq[b])}
+
+
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 40), groups=st.integers(1, 4),
+       chunk=st.sampled_from([1, 3, 50, 1 << 18]), incremental=st.booleans())
+@settings(max_examples=60)
+def test_tiles_enumerate_every_candidate_pair_exactly_once(seed, n, groups, chunk, incremental):
+    # Every tile task's rows as tile_sequences deals them (group by hash, here at random), in a
+    # shuffled order: the union of the tiles' chunks is the naive cell-neighbour pairs, each once.
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(1, 4))
+    cells = {f"s{x:03d}": sorted({",".join(map(str, rng.integers(-2, 3, k))) for _ in range(int(rng.integers(1, 4)))})
+             for x in range(n)}
+    grp = {s: int(rng.integers(0, groups)) for s in cells}
+    new = {s for s in cells if rng.random() < 0.3} if incremental else None
+    got = []
+    for tile in range(groups * groups):
+        first, second = divmod(tile, groups)
+        mine = [s for s in cells if grp[s] in (first, second)]
+        rows = pd.DataFrame({"seq_id": mine, "cells": [cells[s] for s in mine], "grp": [grp[s] for s in mine],
+                             "tile": tile, "is_new": [new is not None and s in new for s in mine]})
+        rows, chunks = tile_candidates(rows.sample(frac=1, random_state=seed % 1000), groups, incremental, chunk)
+        ids = rows.seq_id.to_numpy()
+        for found in chunks:
+            assert len(found) and (found[:, 0] < found[:, 1]).all()
+            got += [(ids[a], ids[b]) for a, b in found]
+    assert len(got) == len(set(got))
+    assert set(got) == naive_cell_pairs(cells, new)
+
+
+@pytest.mark.parametrize("n, partitions", [(40, 9), (12, 4), (5, 1)])
+def test_each_tile_task_holds_exactly_its_tile(spark, n, partitions):
+    from pyspark.sql import functions as F
+
+    g = tile_groups(partitions)
+    rows = spark.createDataFrame([(f"s{x:02d}",) for x in range(n)], "seq_id string")
+    tiled = tile_sequences(rows, g).withColumn("task", F.spark_partition_id()).toPandas()
+    assert tiled.groupby("task").tile.unique().map(list).to_dict() == {t: [t] for t in sorted(tiled.task.unique())}
+    assert sorted(tiled.task.unique()) == sorted(tiled.tile.unique()) and tiled.tile.max() < g * g
+    for seq_id, mine in tiled.groupby("seq_id"):
+        r = int(mine.grp.iloc[0])  # in tiles r * g + c and c * g + r, once each
+        assert sorted(mine.tile) == sorted({r * g + c for c in range(g)} | {c * g + r for c in range(g)})
+
+
+def test_tile_groups_bound_the_group_size():
+    assert tile_groups(8) == 2 and tile_groups(1) == 1 and tile_groups(9) == 3
+    assert tile_groups(4, sequences=80_000, max_group=2000) == 40
+    assert tile_groups(4, sequences=2001, max_group=2000) == 2
 
 
 def test_neighbour_cell_pairs_are_unordered_and_complete():
@@ -257,15 +305,3 @@ def test_neighbour_cell_pairs_are_unordered_and_complete():
     brute = {(min(a, b), max(a, b)) for a in cells for b in cells
              if max(abs(x - y) for x, y in zip(a, b)) <= 1}
     assert set(pairs) == brute
-
-
-@pytest.mark.parametrize("n, parts", [(207, 8), (50, 4), (30, 3)])
-def test_each_task_tests_exactly_one_share(spark, n, parts):
-    from pyspark.sql import functions as F
-
-    from jobs.pipeline.grid_join import share_tasks
-
-    shares = row_shares(n, parts)
-    tasks = share_tasks(spark, shares).withColumn("task", F.spark_partition_id()).toPandas()
-    assert tasks.groupby("task").size().tolist() == [1] * len(shares)  # balanced shares stay balanced
-    assert sorted(zip(tasks["first"], tasks["last"])) == sorted(shares)

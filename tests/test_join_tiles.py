@@ -5,8 +5,9 @@ import itertools
 
 import numpy as np
 
-from jobs.pipeline.grid_join import CANDIDATES
-from jobs.pipeline.join_pairs import join_candidate_pairs, tile_groups
+from jobs.pipeline.grid_join import SEQUENCE_CELLS
+from jobs.pipeline.join_pairs import join_tiles
+from jobs.pipeline.tiles import tile_groups
 from jobs.results_folder.schemas import SEQUENCES, column_names
 from jobs.pipeline.tables import append
 
@@ -28,20 +29,24 @@ def sequences_rows(features: dict) -> list[tuple]:
 def test_each_join_task_gets_exactly_one_tile(spark, tmp_path):
     from pyspark.sql import functions as F
 
-    # 12 jittered copies of one walk: every pair passes the pre-test and connects, so every pair
-    # has a result row, and rows keep the partition of their pair (mapInPandas is narrow).
+    # 12 jittered copies of one walk in one grid cell: every pair is a candidate, passes the
+    # pre-test and connects, so every pair has a result row, in the task of its tile (mapInPandas
+    # is narrow), and each task counts the candidates of its own tile.
     rng = np.random.default_rng(3)
     walk = random_walk(rng, 40, 30, 0.02)
     features = {f"s{k:02d}": walk + rng.normal(scale=0.002, size=walk.shape) for k in range(12)}
     out = tmp_path / "out"
     append(spark.createDataFrame(sequences_rows(features), SEQUENCES), str(out), "sequences")
     pairs = list(itertools.combinations(sorted(features), 2))
-    partitions = 4  # 2 x 2 tiles: hashing the tile ids put three of them in one task
-    g = tile_groups(partitions)
-    results = join_candidate_pairs(spark.createDataFrame(pairs, CANDIDATES), str(out), 0.25, 20, 0.1, "flood",
-                                   partitions, dict.fromkeys(features, 1), {"r0"})
-    tile = F.pmod(F.hash("seq_a"), F.lit(g)) * g + F.pmod(F.hash("seq_b"), F.lit(g))
-    per_task = (results.select(F.spark_partition_id().alias("task"), tile.alias("tile"), "seq_a", "seq_b")
-                .groupBy("task").agg(F.collect_set("tile").alias("tiles"), F.count("*").alias("pairs")).collect())
-    assert results.rdd.getNumPartitions() == g * g and sum(r.pairs for r in per_task) == len(pairs)
-    assert {r.task: sorted(r.tiles) for r in per_task} == {t: [t] for t in range(g * g)}
+    g = tile_groups(4)
+    cells = spark.createDataFrame([(s, 1, ["0,0"]) for s in features], SEQUENCE_CELLS)
+    results = join_tiles(cells, str(out), 0.25, 20, 0.1, "flood", g, {"r0"})
+    group = {r.seq_id: r.grp for r in cells.select("seq_id", F.pmod(F.hash("seq_id"), F.lit(g)).alias("grp")).collect()}
+    rows = results.select(F.spark_partition_id().alias("task"), "seq_a", "seq_b", "pair_row", "grid_pairs").collect()
+    assert results.rdd.getNumPartitions() == g * g
+    found = [(r.seq_a, r.seq_b) for r in rows if r.pair_row]
+    assert sorted(found) == pairs
+    assert all(r.task == group[r.seq_a] * g + group[r.seq_b] for r in rows if r.seq_a is not None)
+    counted = {r.task: r.grid_pairs for r in rows if r.seq_a is None}
+    assert sorted(counted) == list(range(g * g))
+    assert counted == {t: sum(1 for a, b in pairs if group[a] * g + group[b] == t) for t in range(g * g)}

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from jobs.pipeline.ingest import ingest
-from jobs.pipeline.grid_join import CANDIDATES
-from jobs.pipeline.join_pairs import connection_rows, join_candidate_pairs
+from jobs.pipeline.grid_join import SEQUENCE_CELLS
+from jobs.pipeline.join_pairs import connection_rows, join_tiles
 from jobs.results_folder.schemas import CONNECTIONS, SEQUENCES
 from jobs.pipeline.summarize import summarize_sequences
 from jobs.pipeline.tables import append
@@ -111,7 +111,7 @@ def test_summarize_equals_literal_alg5_per_sequence(spark):
 
 
 # -- stage 4: join_pairs --------------------------------------------------------------------------
-def test_join_candidate_pairs_equals_naive_join_over_every_pair(spark, tmp_path):
+def test_join_tiles_equals_naive_join_over_every_pair(spark, tmp_path):
     """Connections read via the Delta sequences table equal the BFS reference on every pair, exactly."""
     eps, l, delta = 0.25, 20, 0.1
     rng = np.random.default_rng(5)
@@ -129,12 +129,14 @@ def test_join_candidate_pairs_equals_naive_join_over_every_pair(spark, tmp_path)
     append(spark.createDataFrame(rows, SEQUENCES), str(out), "sequences")
 
     pairs = list(itertools.combinations(sorted(feats), 2))
-    pairs_df = spark.createDataFrame(pairs, CANDIDATES)
-    versions = dict.fromkeys(feats, 2)
-    results = join_candidate_pairs(pairs_df, str(out), eps, l, delta, "flood", 4, versions, {"r0"})
+    # Every sequence in one grid cell: each pair is a candidate.
+    cells = spark.createDataFrame([(s, 2, ["0,0,0"]) for s in feats], SEQUENCE_CELLS)
+    results = join_tiles(cells, str(out), eps, l, delta, "flood", 2, {"r0"})
     got_rows = connection_rows(results, eps, l, delta, "r1").collect()
     # One pair row per pair that passed the block-level pre-test; a connectable pair was refined.
-    result_rows = results.collect()
+    all_rows = results.collect()
+    assert sum(r.grid_pairs for r in all_rows if r.seq_a is None) == len(pairs)
+    result_rows = [r for r in all_rows if r.seq_a is not None]
     passed = {(r.seq_a, r.seq_b): r for r in result_rows if r.pair_row}
     assert sum(r.pair_row for r in result_rows) == len(passed) and set(passed) <= set(pairs)
     assert {(r.seq_a, r.seq_b) for r in result_rows} == set(passed)

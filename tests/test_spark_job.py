@@ -33,7 +33,8 @@ def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_dir, tmp_path):
     assert (done.pairs_refined, done.connections) == (summary.pairs_refined, summary.connections)
     stages = {s["stage"]: s for s in done.stages}
     assert list(stages) == ["plan", "ingest", "summarize", "grid", "filter + join", "write", "mark joined"]
-    assert stages["ingest"]["rows_out"] == 24 and stages["grid"]["rows_out"] == summary.pairs_after_grid
+    assert stages["ingest"]["rows_out"] == 24 and stages["grid"]["rows_out"] == 24  # sequences with cells
+    assert stages["filter + join"]["rows_in"] == summary.pairs_after_grid
     assert stages["write"]["rows_out"] == summary.connections and stages["mark joined"]["rows_out"] == 24
     assert 0 < sum(s["seconds"] for s in done.stages) <= done.seconds <= summary.seconds
 

@@ -4,10 +4,13 @@ References are projected onto k orthonormal axes (the leading principal axes of 
 references); projections never increase distances, so two references within ``t = eps + 2 delta``
 fall in the same or adjacent cells of side ``t``. Each sequence occupies a few cells; two
 sequences are a candidate pair when one occupies a cell equal or adjacent to a cell of the other.
-The join works on cell *occupancy*, not on block pairs: each sequence becomes two bit sets over
-the occupied cells (its cells, and their neighbourhood), and tasks test their share of the
-sequence pairs with a compiled AND of bit sets. It emits each candidate pair once, never a block
-pair; the exact block tests and the block-level filter run per pair in the join stage.
+
+Everything runs in the executors. A map computes each sequence's cells (:func:`sequence_cells`,
+one row per sequence); the tiles of :mod:`jobs.pipeline.tiles` bring two groups of those rows
+together, and each tile task turns its rows into bit sets over the cells they occupy
+(:func:`occupancy_bits`) and enumerates its candidate pairs with a compiled AND of bit sets, in
+chunks (:func:`tile_candidates`). The driver never sees a cell list, a bit set or a pair: the join
+stage tests a tile's candidates in the task that enumerates them.
 """
 from __future__ import annotations
 
@@ -19,7 +22,12 @@ import pandas as pd
 
 from wtsj_core.grid import PROJECTION_SAMPLE, cell_keys, cell_side, fit_projection, neighbour_cell_pairs
 
+from .tiles import tile_groups, tile_sequences, tile_sides
+
 CANDIDATES = "seq_a string, seq_b string"
+SEQUENCE_CELLS = "seq_id string, version int, cells array<string>"
+# Candidate pairs per chunk a tile task enumerates (and then tests) at once.
+CHUNK_PAIRS = 1 << 18
 
 
 def fit_block_projection(blocks_df, dims: int, seed: int = 0, expected_rows: int | None = None) -> np.ndarray:
@@ -56,8 +64,8 @@ def fit_block_projection(blocks_df, dims: int, seed: int = 0, expected_rows: int
     return fit_projection(np.asarray(refs, dtype=np.float64), dims, seed)
 
 
-def sequence_cells(blocks_df, eps: float, delta: float, projection: np.ndarray) -> pd.DataFrame:
-    """The grid cells each sequence's block references occupy (a map, then a distinct).
+def sequence_cells(blocks_df, eps: float, delta: float, projection: np.ndarray):
+    """The grid cells each sequence's block references occupy, one row per sequence (a map, then a group).
 
     Parameters
     ----------
@@ -70,63 +78,77 @@ def sequence_cells(blocks_df, eps: float, delta: float, projection: np.ndarray) 
 
     Returns
     -------
-    pandas.DataFrame
-        ``seq_id``, ``cell`` (comma-joined integer cell coordinates), one row per occupied cell.
+    pyspark.sql.DataFrame
+        :data:`SEQUENCE_CELLS`: ``seq_id``, ``version`` and its distinct cells (comma-joined
+        integer cell coordinates), sorted.
     """
+    from pyspark.sql import functions as F
+
     side = cell_side(eps, delta)
 
     def with_cells(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
         for b in batches:
             if len(b):
                 keys = cell_keys(np.stack(b["ref"].to_numpy()), projection, side)
-                yield pd.DataFrame({"seq_id": b["seq_id"].to_numpy(), "cell": [_key(k) for k in keys]})
+                cells = pd.DataFrame({"seq_id": b["seq_id"].to_numpy(), "version": b["version"].to_numpy(),
+                                      "cell": [_key(k) for k in keys]})
+                yield cells.drop_duplicates()
 
-    cells = blocks_df.select("seq_id", "ref").mapInPandas(with_cells, "seq_id string, cell string").distinct()
-    return cells.toPandas()
+    cells = blocks_df.select("seq_id", "version", "ref").mapInPandas(with_cells, "seq_id string, version int, cell string")
+    return cells.groupBy("seq_id", "version").agg(F.sort_array(F.collect_set("cell")).alias("cells"))
 
 
 def _key(cell) -> str:
     return ",".join(str(int(c)) for c in cell)
 
 
-def occupancy_bits(cells: pd.DataFrame) -> tuple[list[str], np.ndarray, np.ndarray]:
+def occupancy_bits(cells_per_sequence) -> tuple[np.ndarray, np.ndarray]:
     """Bit sets of the occupancy join: each sequence's cells, and the cells next to them.
 
     Parameters
     ----------
-    cells : pandas.DataFrame
-        ``seq_id``, ``cell`` rows from :func:`sequence_cells`.
+    cells_per_sequence : sequence of sequence of str
+        Per sequence, its cells as :func:`sequence_cells` names them.
 
     Returns
     -------
     tuple
-        ``(seq_ids, own, near)``: sequence ids sorted; ``own[s]`` and ``near[s]`` are uint64 words
-        of bit sets over the occupied cells: the cells of ``seq_ids[s]``, and every occupied cell
-        equal or adjacent (Chebyshev distance <= 1) to one of them.
+        ``(own, near)``: uint64 words of bit sets over the cells any of the sequences occupies;
+        ``own[s]`` holds the cells of sequence s, ``near[s]`` every one of those cells equal or
+        adjacent (Chebyshev distance <= 1) to one of them.
     """
-    seq_ids = sorted(set(cells.seq_id))
-    names = sorted(set(cells.cell))
-    index = {name: k for k, name in enumerate(names)}
+    lengths = np.array([len(cells) for cells in cells_per_sequence], dtype=np.int64)
+    flat = [name for cells in cells_per_sequence for name in cells]
+    codes, names = pd.factorize(pd.Series(flat, dtype=object), sort=True)
     words = max(1, (len(names) + 63) // 64)
-    neighbours: list[list[int]] = [[k] for k in range(len(names))]
-    coords = [tuple(int(v) for v in name.split(",")) for name in names]
-    for a, b in neighbour_cell_pairs(coords):
-        ia, ib = index[_key(a)], index[_key(b)]
-        if ia != ib:
-            neighbours[ia].append(ib)
-            neighbours[ib].append(ia)
-    position = {seq_id: k for k, seq_id in enumerate(seq_ids)}
-    own = np.zeros((len(seq_ids), words), dtype=np.uint64)
-    near = np.zeros((len(seq_ids), words), dtype=np.uint64)
-    for seq_id, name in zip(cells.seq_id, cells.cell):
-        s, c = position[seq_id], index[name]
+    index = {name: k for k, name in enumerate(names)}
+    pairs = neighbour_cell_pairs([tuple(int(v) for v in name.split(",")) for name in names])
+    linked = np.array([(index[_key(a)], index[_key(b)]) for a, b in pairs], dtype=np.int64).reshape(-1, 2)
+    own = np.zeros((len(lengths), words), dtype=np.uint64)
+    near = np.zeros((len(lengths), words), dtype=np.uint64)
+    _fill_bits(np.repeat(np.arange(len(lengths)), lengths), codes.astype(np.int64), linked, len(names), own, near)
+    return own, near
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_bits(sequence, code, linked, n_cells, own, near):
+    # Each cell's neighbourhood (itself and the linked cells) as a bit set, then per sequence the
+    # union of its cells' bits (own) and of their neighbourhoods (near).
+    hood = np.zeros((n_cells, own.shape[1]), dtype=np.uint64)
+    for c in range(n_cells):
+        hood[c, c // 64] |= np.uint64(1) << np.uint64(c % 64)
+    for k in range(linked.shape[0]):
+        a, b = linked[k, 0], linked[k, 1]
+        hood[a, b // 64] |= np.uint64(1) << np.uint64(b % 64)
+        hood[b, a // 64] |= np.uint64(1) << np.uint64(a % 64)
+    for k in range(sequence.shape[0]):
+        s, c = sequence[k], code[k]
         own[s, c // 64] |= np.uint64(1) << np.uint64(c % 64)
-        for n in neighbours[c]:
-            near[s, n // 64] |= np.uint64(1) << np.uint64(n % 64)
-    return seq_ids, own, near
+        for w in range(own.shape[1]):
+            near[s, w] |= hood[c, w]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _candidate(own, near, is_new, only_new, a, b):
     # Sequence b occupies a cell next to one of a's (and one of them is new, if asked).
     if only_new and not (is_new[a] or is_new[b]):
@@ -137,57 +159,94 @@ def _candidate(own, near, is_new, only_new, a, b):
     return False
 
 
-@numba.njit(cache=True)
-def _pairs_of_rows(own, near, is_new, first, last, only_new):
-    # Pairs (a, b), first <= a < last, a < b. Two passes (count, then fill): no growable output.
-    n = own.shape[0]
+@numba.njit(cache=True, nogil=True)
+def _side_pairs(own, near, is_new, left, right, lo, hi, only_new):
+    # Pairs (left[x], right[y]), lo <= x < hi, left[x] < right[y]. Two passes (count, then fill):
+    # no growable output.
     count = 0
-    for a in range(first, last):
-        for b in range(a + 1, n):
-            count += _candidate(own, near, is_new, only_new, a, b)
+    for x in range(lo, hi):
+        for y in range(right.shape[0]):
+            if left[x] < right[y]:
+                count += _candidate(own, near, is_new, only_new, left[x], right[y])
     out = np.empty((count, 2), dtype=np.int64)
     k = 0
-    for a in range(first, last):
-        for b in range(a + 1, n):
-            if _candidate(own, near, is_new, only_new, a, b):
-                out[k, 0] = a
-                out[k, 1] = b
+    for x in range(lo, hi):
+        for y in range(right.shape[0]):
+            if left[x] < right[y] and _candidate(own, near, is_new, only_new, left[x], right[y]):
+                out[k, 0] = left[x]
+                out[k, 1] = right[y]
                 k += 1
     return out
 
 
-def occupancy_pairs(own: np.ndarray, near: np.ndarray, is_new: np.ndarray | None = None,
-                    rows: tuple[int, int] | None = None) -> np.ndarray:
-    """Index pairs ``(a, b)``, ``a < b``, of sequences in equal or adjacent cells.
+def side_pairs(own: np.ndarray, near: np.ndarray, left: np.ndarray, right: np.ndarray,
+               is_new: np.ndarray | None = None, chunk: int = CHUNK_PAIRS) -> Iterator[np.ndarray]:
+    """Candidate pairs ``(a, b)``, ``a`` in ``left``, ``b`` in ``right``, ``a < b``, in chunks.
 
     Parameters
     ----------
     own, near : numpy.ndarray
         Bit sets from :func:`occupancy_bits`.
+    left, right : numpy.ndarray
+        int64 sorted row positions of the two sides (the same array on a tile of one group).
     is_new : numpy.ndarray of bool, optional
         Keep only pairs with at least one new sequence (incremental runs).
-    rows : (int, int), optional
-        Only ``a`` in ``[first, last)`` (one task's share).
+    chunk : int
+        About this many pairs tested per chunk.
+
+    Yields
+    ------
+    numpy.ndarray
+        ``(k, 2)`` int64 row positions of sequences in equal or adjacent cells, sorted.
+    """
+    only_new = is_new is not None
+    flags = np.zeros(own.shape[0], dtype=np.bool_) if is_new is None else np.asarray(is_new, dtype=np.bool_)
+    left = np.ascontiguousarray(left, dtype=np.int64)
+    right = np.ascontiguousarray(right, dtype=np.int64)
+    step = max(1, chunk // max(1, len(right)))
+    for lo in range(0, len(left), step):
+        found = _side_pairs(own, near, flags, left, right, lo, min(len(left), lo + step), only_new)
+        if len(found):
+            yield found
+
+
+def tile_candidates(rows: pd.DataFrame, groups: int, only_new: bool, chunk: int = CHUNK_PAIRS):
+    """The candidate pairs of one tile task's rows.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        The task's rows of :func:`jobs.pipeline.tiles.tile_sequences` over
+        :data:`SEQUENCE_CELLS` rows (``seq_id``, ``cells``, ``grp``, ``tile``, and ``is_new``
+        when ``only_new``).
+    groups : int
+        Sequence groups g per side.
+    only_new : bool
+        Keep only pairs with at least one new sequence.
+    chunk : int
+        About this many pairs per chunk.
 
     Returns
     -------
-    numpy.ndarray
-        ``(k, 2)`` int64, sorted.
+    tuple
+        ``(rows, chunks)``: the rows sorted by ``seq_id`` and an iterator over ``(k, 2)`` arrays of
+        row positions, each pair of the tile with a cell of one next to a cell of the other once.
     """
-    n = own.shape[0]
-    first, last = rows if rows is not None else (0, n)
-    flags = np.ones(n, dtype=np.bool_) if is_new is None else np.asarray(is_new, dtype=np.bool_)
-    return _pairs_of_rows(own, near, flags, int(first), int(last), is_new is not None)
+    rows, left, right = tile_sides(rows, groups)
+    if rows.empty or (only_new and not rows.is_new.any()):
+        return rows, iter(())
+    own, near = occupancy_bits(list(rows.cells))
+    is_new = rows.is_new.to_numpy(dtype=bool) if only_new else None
+    return rows, side_pairs(own, near, left, right, is_new, chunk)
 
 
-def row_shares(n: int, parts: int) -> list[tuple[int, int]]:
-    """Split rows ``0..n-1`` of the upper triangle into ``parts`` runs of about equal pair counts."""
-    work = np.arange(n - 1, -1, -1, dtype=np.float64)  # pairs (a, b > a) of row a
-    cumulative = np.concatenate([[0.0], np.cumsum(work)])
-    bounds = np.searchsorted(cumulative, np.linspace(0, cumulative[-1], parts + 1), side="left")
-    bounds[0], bounds[-1] = 0, n
-    bounds = np.unique(bounds)
-    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+def with_new_flags(cells_df, new_ids):
+    """The :data:`SEQUENCE_CELLS` rows with ``is_new`` (a broadcast join with the new ids)."""
+    from pyspark.sql import functions as F
+
+    spark = cells_df.sparkSession
+    new = spark.createDataFrame([(s,) for s in sorted(set(new_ids))], "seq_id string").withColumn("is_new", F.lit(True))
+    return cells_df.join(F.broadcast(new), "seq_id", "left").fillna(False, subset=["is_new"])
 
 
 def grid_candidate_pairs(spark, blocks_df, eps: float, delta: float, projection: np.ndarray, new_ids=None, *,
@@ -195,7 +254,9 @@ def grid_candidate_pairs(spark, blocks_df, eps: float, delta: float, projection:
     """Candidate sequence pairs: those with block references in equal or adjacent grid cells.
 
     Every pair with two block references within ``eps + 2 delta`` is among them (projections
-    never increase distances), so no pair that can hold an l-connection is lost.
+    never increase distances), so no pair that can hold an l-connection is lost. The job tests
+    the candidates where the tiles enumerate them; this gives them as a table (for inspection
+    and tests).
 
     Parameters
     ----------
@@ -209,7 +270,7 @@ def grid_candidate_pairs(spark, blocks_df, eps: float, delta: float, projection:
     new_ids : collection of str, optional
         Only pairs involving at least one of these sequences (incremental runs).
     partitions : int
-        Tasks that test the pairs.
+        About this many tile tasks.
 
     Returns
     -------
@@ -217,36 +278,47 @@ def grid_candidate_pairs(spark, blocks_df, eps: float, delta: float, projection:
         ``(seq_a, seq_b)`` with ``seq_a < seq_b``, each candidate pair once.
     """
     cells = sequence_cells(blocks_df, eps, delta, projection)
-    if cells.empty:
-        return spark.createDataFrame([], CANDIDATES)
-    seq_ids, own, near = occupancy_bits(cells)
-    is_new = None if new_ids is None else np.isin(np.array(seq_ids, dtype=object), sorted(set(new_ids)))
-    ids = np.array(seq_ids, dtype=object)
-    shares = row_shares(len(seq_ids), max(1, partitions))
+    only_new = new_ids is not None
+    if only_new:
+        cells = with_new_flags(cells, new_ids)
+    groups = tile_groups(partitions)
 
-    def pairs_of_shares(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
-        for batch in batches:
-            for first, last in zip(batch["first"], batch["last"]):
-                found = occupancy_pairs(own, near, is_new, (first, last))
-                yield pd.DataFrame({"seq_a": ids[found[:, 0]], "seq_b": ids[found[:, 1]]})
+    def pairs_of_tile(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
+        parts = [b for b in batches if len(b)]
+        if not parts:
+            return
+        rows, chunks = tile_candidates(pd.concat(parts, ignore_index=True), groups, only_new)
+        ids = rows.seq_id.to_numpy(dtype=object)
+        for found in chunks:
+            yield pd.DataFrame({"seq_a": ids[found[:, 0]], "seq_b": ids[found[:, 1]]})
 
-    return share_tasks(spark, shares).mapInPandas(pairs_of_shares, CANDIDATES)
+    return tile_sequences(cells, groups).mapInPandas(pairs_of_tile, CANDIDATES)
 
 
-def share_tasks(spark, shares: list[tuple[int, int]]):
-    """One partition per share of rows, so each task tests one share's pairs.
+def count_grid_candidates(cells_df, groups: int, only_new: bool = False):
+    """Candidate pairs per tile, counted where they are enumerated (the planning stage alone).
 
     Parameters
     ----------
-    spark : pyspark.sql.SparkSession
-    shares : list of (int, int)
-        From :func:`row_shares`.
+    cells_df : pyspark.sql.DataFrame
+        :data:`SEQUENCE_CELLS` rows (with ``is_new`` when ``only_new``).
+    groups : int
+        Sequence groups g per side.
+    only_new : bool
+        Count only pairs with at least one new sequence.
 
     Returns
     -------
     pyspark.sql.DataFrame
-        ``first``, ``last``: one row in each of ``len(shares)`` partitions (a repartition of a
-        small frame would deal them out round-robin from its input partitions, unevenly).
+        ``tile int, sequences long, pairs long``: one row per tile task.
     """
-    rdd = spark.sparkContext.parallelize([(int(a), int(b)) for a, b in shares], max(1, len(shares)))
-    return spark.createDataFrame(rdd, "first int, last int")
+
+    def count_tile(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
+        parts = [b for b in batches if len(b)]
+        if not parts:
+            return
+        rows, chunks = tile_candidates(pd.concat(parts, ignore_index=True), groups, only_new)
+        yield pd.DataFrame({"tile": [int(rows.tile.iloc[0])], "sequences": [len(rows)],
+                            "pairs": [sum(len(found) for found in chunks)]})
+
+    return tile_sequences(cells_df, groups).mapInPandas(count_tile, "tile int, sequences long, pairs long")

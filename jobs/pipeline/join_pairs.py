@@ -1,18 +1,19 @@
 """Stage 4: the block-level filter and the block-wise l-epsilon-join of each candidate pair, in a pandas UDF.
 
-Pairs are grouped into tiles of sequence groups (``hash(seq_a) mod g``, ``hash(seq_b) mod g``), one
-task per tile (:func:`tile_pairs`), so each task needs the features of two groups only; it reads
-them from the ``sequences`` Delta table once (through delta-rs, the table's current files only,
-see :func:`jobs.results.read_arrow`), checks and summarizes each once, and keeps them for all its
-pairs. All its pairs first meet the block-level pre-test in one compiled call
-(:meth:`wtsj_core.blockwise.BlockBank.may_connect`, on block references alone); the pairs that
-pass are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from their block matrix and
-regions (:func:`wtsj_core.blockwise.block_candidates`). One result row per pair that
-passed says whether the frame-level filter left anything to refine and holds its connections.
+One task per tile of the all-pairs square (:mod:`jobs.pipeline.tiles`): it receives the cell rows
+of two sequence groups, enumerates their grid candidates itself
+(:func:`jobs.pipeline.grid_join.tile_candidates`), and needs the features of those two groups
+only. It reads them from the ``sequences`` Delta table once (through delta-rs, the table's
+current files only, see :func:`jobs.results.read_arrow`), checks and summarizes each once, and
+keeps them for all its pairs. The candidates meet the block-level pre-test in one compiled call
+per chunk (:meth:`wtsj_core.blockwise.BlockBank.candidates`, on block references alone); the pairs
+that pass are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from the block matrix
+and regions the pre-test kept. One result row per pair that passed says whether the frame-level
+filter left anything to refine and holds its connections; one more row per task counts its grid
+candidates.
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 
 import numpy as np
@@ -20,9 +21,11 @@ import pandas as pd
 
 from wtsj_core import score_and_time_scale
 
+from .grid_join import tile_candidates
+
 PAIR_RESULTS = ("seq_a string, ver_a int, seq_b string, ver_b int, pair_row boolean, refined boolean, "
                 "a_start int, a_end int, b_start int, b_end int, score int, time_scale double, family int, "
-                "representative boolean")
+                "representative boolean, grid_pairs long")
 _CONNECTION_COLUMNS = ("a_start", "a_end", "b_start", "b_end", "score", "time_scale", "family", "representative")
 
 
@@ -37,78 +40,27 @@ def _features_of(out: str, seq_ids, versions: dict, runs) -> dict[str, np.ndarra
     return features
 
 
-def tile_groups(partitions: int) -> int:
-    """Sequence groups g per side of the tiling: about ``partitions`` tiles (g * g)."""
-    return max(1, math.isqrt(max(1, partitions)))
-
-
-def pair_tile(groups: int):
-    """The tile of a pair as a column: ``(hash(seq_a) mod g) * g + hash(seq_b) mod g``."""
-    from pyspark.sql import functions as F
-
-    return F.pmod(F.hash("seq_a"), F.lit(groups)) * groups + F.pmod(F.hash("seq_b"), F.lit(groups))
-
-
-def _partition_keys(spark, n: int) -> list[int]:
-    """For each partition t < n, a long key that ``repartition(n, key)`` sends to partition t."""
-    from pyspark.sql import functions as F
-
-    # Spark's hash partitioning sends a row to pmod(hash(key), n), hash being F.hash (Murmur3,
-    # seed 42); ask Spark for the hash of the first few thousand longs rather than copy it.
-    keys: dict[int, int] = {}
-    start, stop = 0, 64 * n
-    while len(keys) < n:
-        for r in spark.range(start, stop).select("id", F.pmod(F.hash("id"), F.lit(n)).alias("p")).collect():
-            keys.setdefault(r.p, r.id)
-        start, stop = stop, 2 * stop
-    return [keys[t] for t in range(n)]
-
-
-def tile_pairs(pairs_df, groups: int):
-    """Spread pairs over ``g * g`` partitions, partition ``t`` holding exactly the pairs of tile ``t``.
-
-    Repartitioning by the tile id itself would hash it once more, so several tiles could share a
-    task while others stay empty; each tile is instead given a key that Spark's hash sends to the
-    tile's own partition.
+def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str, groups: int, runs,
+               only_new: bool = False):
+    """Enumerate, pre-test and join every grid candidate pair, one task per tile.
 
     Parameters
     ----------
-    pairs_df : pyspark.sql.DataFrame
-        ``(seq_a, seq_b, ...)`` pairs.
-    groups : int
-        Sequence groups g per side (:func:`tile_groups`).
-
-    Returns
-    -------
-    pyspark.sql.DataFrame
-        ``(seq_a, seq_b)`` in ``g * g`` partitions, one tile each.
-    """
-    from pyspark.sql import functions as F
-
-    tiles = groups * groups
-    keys = F.array(*[F.lit(k) for k in _partition_keys(pairs_df.sparkSession, tiles)])
-    key = F.element_at(keys, pair_tile(groups) + 1).cast("long")
-    return pairs_df.select("seq_a", "seq_b").repartition(tiles, key)
-
-
-def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, method: str,
-                         partitions: int, versions: dict, runs):
-    """Pre-test and join every candidate pair; one result row per pair that passed the pre-test.
-
-    Parameters
-    ----------
-    pairs_df : pyspark.sql.DataFrame
-        ``(seq_a, seq_b, ...)`` candidate pairs.
+    cells_df : pyspark.sql.DataFrame
+        One row per current sequence: ``seq_id``, ``version``, ``cells`` (as
+        :func:`jobs.pipeline.grid_join.sequence_cells` gives them) and, when ``only_new``,
+        ``is_new``.
     out : str
         Results folder holding the ``sequences`` Delta table.
     eps, l, delta, method
         Join parameters.
-    partitions : int
-        About this many tasks: ``g * g`` tiles of sequence groups, ``g = isqrt(partitions)``.
-    versions : dict
-        ``seq_id -> version`` of every sequence a pair may name (recorded as ``ver_a``/``ver_b``).
+    groups : int
+        Sequence groups per side: ``groups * groups`` tile tasks
+        (:func:`jobs.pipeline.tiles.tile_groups`).
     runs : collection of str
         Runs whose ``sequences`` rows count (the done runs and this one).
+    only_new : bool
+        Join only pairs with at least one new sequence (incremental runs).
 
     Returns
     -------
@@ -116,44 +68,59 @@ def join_candidate_pairs(pairs_df, out: str, eps: float, l: int, delta: float, m
         :data:`PAIR_RESULTS` rows: one per maximal l-connection, and one with null connection
         columns per pair that passed and found none; ``pair_row`` is True on one row of each pair
         that passed, ``refined`` when the frame-level filter kept a region (the pair was refined).
+        One row per task with null ``seq_a`` holds ``grid_pairs``, its count of grid candidates.
     """
     from wtsj_core import join_trusted, summarize
-    from wtsj_core.blockwise import BlockBank, block_candidates
+    from wtsj_core.blockwise import BlockBank
     from wtsj_core.validation import check_sequence
 
-    versions = {str(k): int(v) for k, v in versions.items()}
+    from .tiles import tile_sequences
+
     runs = sorted(runs)
-    groups = tile_groups(partitions)
 
-    def join_batches(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
-        pairs = [b for b in batches if len(b)]
-        if not pairs:
+    def join_tile(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
+        parts = [b for b in batches if len(b)]
+        if not parts:
             return
-        pairs = pd.concat(pairs, ignore_index=True)
-        features = _features_of(out, set(pairs.seq_a) | set(pairs.seq_b), versions, runs)
-        prepared = {}
-
-        def prepare(seq_id):
-            # Checked once per task: float64 frames and their summary, shared by all its pairs.
-            if seq_id not in prepared:
-                checked = check_sequence(features[seq_id], seq_id)
-                prepared[seq_id] = (checked, summarize(checked, delta))
-            return prepared[seq_id]
-
+        rows, chunks = tile_candidates(pd.concat(parts, ignore_index=True), groups, only_new)
+        chunks = list(chunks)  # bounded by a tile's pairs; tells which features the task needs
+        grid_pairs = sum(len(found) for found in chunks)
         results = _PairResults()
-        names = sorted(set(pairs.seq_a) | set(pairs.seq_b))
-        index = {name: k for k, name in enumerate(names)}
-        bank = BlockBank([prepare(name)[1] for name in names])
-        passed = bank.may_connect(pairs.seq_a.map(index).to_numpy(), pairs.seq_b.map(index).to_numpy(), eps, l)
-        for a, b in zip(pairs.seq_a[passed], pairs.seq_b[passed]):
-            (P, sP), (Q, sQ) = prepare(a), prepare(b)
-            blocks = block_candidates(sP, sQ, eps, l)  # the block matrix again, for the pairs that passed
-            found, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method, blocks=blocks)
-            results.add(a, versions[a], b, versions[b], stats.regions > 0, P, Q, found, eps)
+        if grid_pairs:
+            ids = rows.seq_id.to_numpy(dtype=object)
+            needed = np.unique(np.concatenate(chunks).ravel())
+            versions = {str(ids[k]): int(rows.version.iloc[k]) for k in needed}
+            features = _features_of(out, versions, versions, runs)
+            position = np.full(len(rows), -1, dtype=np.int64)
+            position[needed] = np.arange(len(needed))
+            # Checked once per task: float64 frames and their summary, shared by all its pairs.
+            prepared = [(P, summarize(P, delta)) for P in (check_sequence(features[ids[k]], ids[k]) for k in needed)]
+            bank = BlockBank([summary for _, summary in prepared])
+            for found in chunks:
+                a, b = position[found[:, 0]], position[found[:, 1]]
+                for x, y, blocks in zip(a, b, bank.candidates(a, b, eps, l)):
+                    if blocks is None:
+                        continue
+                    (P, sP), (Q, sQ) = prepared[x], prepared[y]
+                    found_rows, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method, blocks=blocks)
+                    sa, sb = ids[needed[x]], ids[needed[y]]
+                    results.add(sa, versions[sa], sb, versions[sb], stats.regions > 0, P, Q, found_rows, eps)
         if results.pairs:
             yield results.frame()
+        yield _tile_row(grid_pairs)
 
-    return tile_pairs(pairs_df, groups).mapInPandas(join_batches, PAIR_RESULTS)
+    return tile_sequences(cells_df, groups).mapInPandas(join_tile, PAIR_RESULTS)
+
+
+def _tile_row(grid_pairs: int) -> pd.DataFrame:
+    # The task's count of grid candidates, on a row with no pair.
+    none = pd.array([None], dtype="Int32")
+    row = {name: none for name in ("ver_a", "ver_b", "a_start", "a_end", "b_start", "b_end", "score", "family")}
+    return pd.DataFrame({
+        "seq_a": [None], "seq_b": [None], **row, "pair_row": [False], "refined": [False],
+        "time_scale": pd.array([None], dtype="Float64"), "representative": pd.array([None], dtype="boolean"),
+        "grid_pairs": [int(grid_pairs)],
+    })[[c.split()[0] for c in PAIR_RESULTS.split(", ")]]
 
 
 class _PairResults:
@@ -209,6 +176,7 @@ class _PairResults:
             "time_scale": pd.arrays.FloatingArray(scales, missing),
             "family": nullable(extra[:, 1], np.int32),
             "representative": nullable(extra[:, 2], bool),
+            "grid_pairs": pd.array([None] * len(found), dtype="Int64"),
         })
 
 

@@ -177,9 +177,9 @@ def _run_steps(run: _Run, partitions: int) -> None:
     if library.new_ids:
         blocks = _summarize_step(run, library)
         run.passed("after-summarize")
-        projection, candidates = _grid_step(run, library, blocks)
+        projection, cells = _grid_step(run, library, blocks)
         run.passed("after-grid")
-        results = _filter_and_join_step(run, library, candidates, partitions)
+        results = _filter_and_join_step(run, library, cells, partitions)
         run.passed("after-filter")
         _write_connections_step(run, results)
         run.passed("after-join")
@@ -383,8 +383,9 @@ def _summarize_step(run: _Run, library: _Library):
 
 
 def _grid_step(run: _Run, library: _Library, blocks):
-    # Grid-bucketed spatial self-join of block references: candidate sequence pairs.
-    from .grid_join import fit_block_projection, grid_candidate_pairs
+    # Grid cells of each sequence's block references, one row per sequence, kept in the
+    # executors: the join stage's tiles enumerate the candidate pairs from them.
+    from .grid_join import fit_block_projection, sequence_cells, with_new_flags
 
     j = run.config.join
     with run.stage("grid") as stage:
@@ -396,12 +397,13 @@ def _grid_step(run: _Run, library: _Library, blocks):
         else:
             projection = fit_block_projection(blocks, run.config.grid.dims, run.config.grid.seed,
                                               expected_rows=total_frames // 8)
-        candidates = run.cache.persist(grid_candidate_pairs(
-            run.spark, blocks, j.eps, j.delta, projection, library.new_ids if incremental else None,
-            partitions=run.spark.sparkContext.defaultParallelism * 2))
-        run.summary.pairs_after_grid = candidates.count()
-        stage.rows_in, stage.rows_out = run.summary.pairs_considered, run.summary.pairs_after_grid
-    return projection, candidates
+        cells = sequence_cells(blocks, j.eps, j.delta, projection)
+        if incremental:
+            cells = with_new_flags(cells, library.new_ids)
+        cells = run.cache.persist(cells)
+        stage.rows_in = len(library.versions)
+        stage.rows_out = cells.count()
+    return projection, cells
 
 
 def _stored_projection(run: _Run, library: _Library):
@@ -427,22 +429,27 @@ def _stored_projection(run: _Run, library: _Library):
     return projection.reshape(dims, -1)
 
 
-def _filter_and_join_step(run: _Run, library: _Library, candidates, partitions: int):
-    # Per candidate pair: the block-level pre-test, then the block-wise join of the survivors.
+def _filter_and_join_step(run: _Run, library: _Library, cells, partitions: int):
+    # Per tile: the grid candidates, the block-level pre-test, then the block-wise join of the survivors.
     from pyspark.sql import functions as F
 
-    from .join_pairs import join_candidate_pairs
+    from .join_pairs import join_tiles
+    from .tiles import tile_groups
 
     j = run.config.join
     with run.stage("filter + join") as stage:
-        results = run.cache.persist(join_candidate_pairs(
-            candidates, run.out, j.eps, j.l, j.delta, j.method, partitions, library.versions, library.valid_runs))
+        incremental = len(library.new_ids) < len(library.versions)
+        groups = tile_groups(partitions, len(library.versions))
+        results = run.cache.persist(join_tiles(cells, run.out, j.eps, j.l, j.delta, j.method, groups,
+                                               library.valid_runs, only_new=incremental))
         first_row = F.col("pair_row").cast("long")
         counts = results.agg(
-            F.sum(first_row).alias("passed"), F.sum(first_row * F.col("refined").cast("long")).alias("refined"),
+            F.sum("grid_pairs").alias("grid"), F.sum(first_row).alias("passed"),
+            F.sum(first_row * F.col("refined").cast("long")).alias("refined"),
             F.sum(first_row * F.col("a_start").isNotNull().cast("long")).alias("connectable"),
             F.count("a_start").alias("connections")).first()
         s = run.summary
+        s.pairs_after_grid = int(counts.grid or 0)
         s.pairs_after_filter = int(counts.passed or 0)
         s.pairs_refined, s.connectable_pairs, s.connections = (int(counts.refined or 0), int(counts.connectable or 0),
                                                                int(counts.connections or 0))
