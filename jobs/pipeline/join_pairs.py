@@ -204,16 +204,18 @@ def pair_families(P, Q, rows: np.ndarray, eps: float) -> tuple[np.ndarray, np.nd
 
     families = connection_families(rows)
     p_len, q_len = rows[:, 1] - rows[:, 0] + 1, rows[:, 3] - rows[:, 2] + 1
-    key = np.stack([np.minimum(p_len, q_len), p_len + q_len], axis=1)
+    score, frames = np.minimum(p_len, q_len), p_len + q_len
+    # Per family its longest key (score, then frames); ties for it need the best path.
+    order = np.lexsort((-frames, -score, families))
+    first = np.r_[True, families[order][1:] != families[order][:-1]]
+    best = np.empty((int(families.max()) + 1, 2), dtype=np.int64)
+    best[families[order][first]] = np.stack([score, frames], axis=1)[order][first]
+    top = (score == best[families, 0]) & (frames == best[families, 1])
+    tied = top & (np.bincount(families[top], minlength=len(best)) > 1)[families]
     mean_costs = np.zeros(len(rows))
-    for family in np.unique(families):
-        members = np.flatnonzero(families == family)
-        longest = key[members[np.lexsort((-key[members, 1], -key[members, 0]))[0]]]  # score, then frames
-        top = [k for k in members if (key[k] == longest).all()]
-        if len(top) > 1:
-            for k in top:
-                path, cost = best_path(P, Q, rows[k], eps)
-                mean_costs[k] = cost / len(path)
+    for k in np.flatnonzero(tied):
+        path, cost = best_path(P, Q, rows[k], eps)
+        mean_costs[k] = cost / len(path)
     return families, family_representatives(rows, families, mean_costs)
 
 
