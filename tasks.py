@@ -5,7 +5,7 @@ Usage::
 
     python3 tasks.py demo     # set up .venv, run the main job on the bundled sample library
     python3 tasks.py test     # set up .venv, run the whole test suite
-    python3 tasks.py setup    # only set up .venv
+    python3 tasks.py setup    # only set up .venv (and compile the numba kernels)
 
 Only the Python standard library is used here, so it runs on a fresh machine with Python 3.11.
 """
@@ -53,6 +53,19 @@ def setup_env() -> Path:
     return _venv_python()
 
 
+def compile_kernels(py: Path) -> None:
+    """Fill the numba caches once per change of the sources (about 20 s instead of in every job)."""
+    stamp = VENV / ".compiled-kernels"
+    digest = hashlib.sha256()
+    for path in sorted([*ROOT.glob("wtsj_core/**/*.py"), *ROOT.glob("jobs/**/*.py")]):
+        digest.update(path.relative_to(ROOT).as_posix().encode() + path.read_bytes())
+    if stamp.exists() and stamp.read_text() == digest.hexdigest():
+        return
+    print("tasks.py: compiling the kernels", flush=True)
+    subprocess.run([str(py), "-m", "jobs.runtime.precompile"], cwd=ROOT, check=True)
+    stamp.write_text(digest.hexdigest())
+
+
 def run_demo(py: Path, extra: list[str]) -> int:
     """Run the main job on the bundled sample library and print its summary."""
     return subprocess.call([str(py), "-m", "jobs.cli", "demo", *extra], cwd=ROOT)
@@ -72,6 +85,7 @@ def main(argv: list[str]) -> int:
         print(__doc__)
         return 2
     py = setup_env()
+    compile_kernels(py)
     if argv[0] == "setup":
         return 0
     os.environ.setdefault("PYTHONHASHSEED", "0")

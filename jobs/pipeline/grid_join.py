@@ -91,14 +91,15 @@ def sequence_cells(blocks_df, eps: float, delta: float, projection: np.ndarray):
             if len(b):
                 keys = cell_keys(np.stack(b["ref"].to_numpy()), projection, side)
                 cells = pd.DataFrame({"seq_id": b["seq_id"].to_numpy(), "version": b["version"].to_numpy(),
-                                      "cell": [_key(k) for k in keys]})
+                                      "cell": [cell_name(k) for k in keys]})
                 yield cells.drop_duplicates()
 
     cells = blocks_df.select("seq_id", "version", "ref").mapInPandas(with_cells, "seq_id string, version int, cell string")
     return cells.groupBy("seq_id", "version").agg(F.sort_array(F.collect_set("cell")).alias("cells"))
 
 
-def _key(cell) -> str:
+def cell_name(cell) -> str:
+    """Return the name of a grid cell: its integer coordinates, comma-joined."""
     return ",".join(str(int(c)) for c in cell)
 
 
@@ -123,7 +124,7 @@ def occupancy_bits(cells_per_sequence) -> tuple[np.ndarray, np.ndarray]:
     words = max(1, (len(names) + 63) // 64)
     index = {name: k for k, name in enumerate(names)}
     pairs = neighbour_cell_pairs([tuple(int(v) for v in name.split(",")) for name in names])
-    linked = np.array([(index[_key(a)], index[_key(b)]) for a, b in pairs], dtype=np.int64).reshape(-1, 2)
+    linked = np.array([(index[cell_name(a)], index[cell_name(b)]) for a, b in pairs], dtype=np.int64).reshape(-1, 2)
     own = np.zeros((len(lengths), words), dtype=np.uint64)
     near = np.zeros((len(lengths), words), dtype=np.uint64)
     _fill_bits(np.repeat(np.arange(len(lengths)), lengths), codes.astype(np.int64), linked, len(names), own, near)
