@@ -42,7 +42,7 @@ from benchmarks.common import machine_info  # noqa: E402
 from jobs.serving.text_table import format_table  # noqa: E402
 
 DEFAULT_LIBRARY = ROOT.parent / "shared" / "data" / "bvh" / "bandai1"
-BLOCK_ROWS = "seq_id string, version int, ref array<float>"
+BLOCK_ROWS = "seq_id string, version int, block_idx int, ref array<float>"
 
 
 def real_block_pool(library: Path, trials: int, delta: float, seed: int) -> list[np.ndarray]:
@@ -65,14 +65,15 @@ def synthetic_blocks(spark, pool: list[np.ndarray], sequences: int, jitter: floa
 
     def make(batches):
         for batch in batches:
-            ids, refs = [], []
+            ids, refs, index = [], [], []
             for seq in batch["id"].to_numpy():
                 rng = np.random.default_rng([seed, int(seq)])
                 t = int(rng.integers(len(counts)))
                 moved = flat[starts[t]: starts[t] + counts[t]] + rng.normal(0, jitter, (counts[t], flat.shape[1]))
                 ids += [f"syn{int(seq):06d}"] * counts[t]
                 refs += list(moved.astype(np.float32))
-            yield pd.DataFrame({"seq_id": ids, "version": 1, "ref": refs})
+                index.append(np.arange(counts[t], dtype=np.int32))
+            yield pd.DataFrame({"seq_id": ids, "version": 1, "block_idx": np.concatenate(index), "ref": refs})
 
     return spark.range(0, sequences, numPartitions=partitions).mapInPandas(make, BLOCK_ROWS)
 
