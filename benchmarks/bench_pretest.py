@@ -63,10 +63,13 @@ def main(argv=None) -> int:
     bank = BlockBank(summaries)
     bank.candidates(a[:10], b[:10], args.eps, args.l)  # compiled before timing
     block_candidates(summaries[0], summaries[-1], args.eps, args.l)
-    batched, single = [], []
+    batched, single, build = [], [], []
     for _ in range(args.repeats):
         start = time.perf_counter()
-        got = BlockBank(summaries).candidates(a, b, args.eps, args.l)
+        bank = BlockBank(summaries)
+        build.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        got = bank.candidates(a, b, args.eps, args.l)
         batched.append(time.perf_counter() - start)
         start = time.perf_counter()
         expected = [block_candidates(summaries[i], summaries[j], args.eps, args.l) for i, j in zip(a, b)]
@@ -76,8 +79,9 @@ def main(argv=None) -> int:
                for x, y in zip(got, expected))
     passed = sum(c is not None for c in expected)
     per_batched, per_single = min(batched) / args.pairs * 1e6, min(single) / args.pairs * 1e6
-    print(f"  batched screen (BlockBank.candidates, bank built inside): {per_batched:.2f} us per pair")
-    print(f"  pair by pair (block_candidates):                           {per_single:.2f} us per pair")
+    print(f"  batched screen (BlockBank.candidates):  {per_batched:.2f} us per pair; building the bank of "
+          f"{len(paths)} summaries once {min(build) * 1e3:.0f} ms (a job task builds one for all its pairs)")
+    print(f"  pair by pair (block_candidates):        {per_single:.2f} us per pair")
     print(f"  ratio {per_single / per_batched:.2f}x; {passed:,} pairs pass ({100 * passed / args.pairs:.1f} %); "
           f"the same pairs, matrices and regions: {'yes' if same else 'NO'}")
     print(f"  at 80,000 sequences (3.2e9 pairs): {per_batched * 3.2e9 / 3.6e9:.1f} core-hours for the pre-test")
