@@ -225,7 +225,7 @@ def connection_rows(pair_results_df, eps: float, l: int, delta: float, run_id: s
     Parameters
     ----------
     pair_results_df : pyspark.sql.DataFrame
-        :data:`PAIR_RESULTS` rows from :func:`join_candidate_pairs`.
+        :data:`PAIR_RESULTS` rows from :func:`join_tiles`.
     eps, l, delta : float, int, float
         The parameter set, recorded on every row.
     run_id : str
