@@ -62,7 +62,7 @@ def compile_kernels(py: Path) -> None:
     if stamp.exists() and stamp.read_text() == digest.hexdigest():
         return
     print("tasks.py: compiling the kernels", flush=True)
-    subprocess.run([str(py), "-m", "jobs.runtime.precompile"], cwd=ROOT, check=True)
+    subprocess.run([str(py), "-m", "jobs.pipeline.precompile"], cwd=ROOT, check=True)
     stamp.write_text(digest.hexdigest())
 
 

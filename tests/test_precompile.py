@@ -1,7 +1,7 @@
 """Setup's kernel compilation runs the job's core on the bundled sample."""
 from __future__ import annotations
 
-from jobs.runtime.precompile import SAMPLE, compile_kernels
+from jobs.pipeline.precompile import SAMPLE, compile_kernels
 
 
 def test_compile_kernels_joins_the_sample_pairs():

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from .block_pairs import SLACK, _squared_distances, block_threshold, pair_matrix
+from .block_pairs import SLACK, block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
 from .grid import fit_projection, sample_rows
 from .matching import FLOAT32_SAFE_MAGNITUDE, _squared_distance
@@ -448,19 +448,6 @@ def _screen_pairs(refs, refs32, projected, projected32_t, low, high, first, coun
         offsets[p] = used
         used += m * n
     return pa.shape[0]
-
-
-@numba.njit(cache=True, nogil=True)
-def _squared_distances_where(refs, row, lo, n, wanted, acc):
-    # acc[t] = |refs[row] - refs[lo + t]|^2 for the wanted t only, summed in feature order as
-    # block_pairs._squared_distances sums it (the same value, bit for bit).
-    for t in range(n):
-        if wanted[t]:
-            total = 0.0
-            for k in range(refs.shape[1]):
-                diff = refs[row, k] - refs[lo + t, k]
-                total += diff * diff
-            acc[t] = total
 
 
 def blocks_may_connect(sP: Summary, sQ: Summary, eps: float, l: int) -> bool:

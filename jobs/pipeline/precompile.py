@@ -8,7 +8,7 @@ library with the argument types the job passes (frames stored as float32, checke
 
 Usage::
 
-    python -m jobs.runtime.precompile [LIBRARY]
+    python -m jobs.pipeline.precompile [LIBRARY]
 """
 from __future__ import annotations
 
