@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from .block_pairs import SLACK, block_threshold, pair_matrix
+from .block_pairs import SLACK, _squared_distances, block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
 from .grid import fit_projection, sample_rows
 from .matching import FLOAT32_SAFE_MAGNITUDE, _squared_distance
@@ -356,19 +356,6 @@ def _run_reaches(flags, weights, l):
     return False
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
-def _projected_distances32(x, YT, lo, n, acc):
-    # acc[t] = float32 squared distance of x to column lo + t of YT, summed in any order.
-    for t in range(n):
-        acc[t] = 0.0
-    for k in range(x.shape[0]):
-        xk = x[k]
-        row = YT[k]
-        for t in range(n):
-            diff = xk - row[lo + t]
-            acc[t] += diff * diff
-
-
 @numba.njit(cache=True, nogil=True)
 def _screen_pairs(refs, refs32, projected, projected32_t, low, high, first, count, frames, lengths, pa, pb, start,
                   limit2, far2, sure, unsure, projected_far, l, matrices, offsets):
@@ -415,7 +402,7 @@ def _screen_pairs(refs, refs32, projected, projected32_t, low, high, first, coun
                 continue
             for c in range(x.shape[0]):
                 x[c] = projected32_t[c, fi + a]
-            _projected_distances32(x, projected32_t, lo, n, acc)
+            _squared_distances(x, projected32_t, lo, lo + n, acc)  # float32, vectorised over t
             seen = 0
             for t in range(n):
                 near = not acc[t] > projected_far  # NaN (overflow) stays in
