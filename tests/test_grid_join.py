@@ -267,11 +267,10 @@ def test_tiles_enumerate_every_candidate_pair_exactly_once(seed, n, groups, chun
         mine = [s for s in cells if grp[s] in (first, second)]
         rows = pd.DataFrame({"seq_id": mine, "cells": [cells[s] for s in mine], "grp": [grp[s] for s in mine],
                              "tile": tile, "is_new": [new is not None and s in new for s in mine]})
-        rows, chunks = tile_candidates(rows.sample(frac=1, random_state=seed % 1000), groups, incremental, chunk)
-        ids = rows.seq_id.to_numpy()
+        rows, chunks = tile_candidates([rows.sample(frac=1, random_state=seed % 1000)], groups, incremental, chunk)
         for found in chunks:
             assert len(found) and (found[:, 0] < found[:, 1]).all()
-            got += [(ids[a], ids[b]) for a, b in found]
+            got += [(rows.seq_id.iloc[a], rows.seq_id.iloc[b]) for a, b in found]
     assert len(got) == len(set(got))
     assert set(got) == naive_cell_pairs(cells, new)
 

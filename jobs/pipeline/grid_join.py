@@ -211,15 +211,15 @@ def side_pairs(own: np.ndarray, near: np.ndarray, left: np.ndarray, right: np.nd
             yield found
 
 
-def tile_candidates(rows: pd.DataFrame, groups: int, only_new: bool, chunk: int = CHUNK_PAIRS):
+def tile_candidates(batches, groups: int, only_new: bool, chunk: int = CHUNK_PAIRS):
     """The candidate pairs of one tile task's rows.
 
     Parameters
     ----------
-    rows : pandas.DataFrame
+    batches : iterable of pandas.DataFrame
         The task's rows of :func:`jobs.pipeline.tiles.tile_sequences` over
         :data:`SEQUENCE_CELLS` rows (``seq_id``, ``cells``, ``grp``, ``tile``, and ``is_new``
-        when ``only_new``).
+        when ``only_new``), in batches as ``mapInPandas`` hands them over.
     groups : int
         Sequence groups g per side.
     only_new : bool
@@ -230,10 +230,14 @@ def tile_candidates(rows: pd.DataFrame, groups: int, only_new: bool, chunk: int 
     Returns
     -------
     tuple
-        ``(rows, chunks)``: the rows sorted by ``seq_id`` and an iterator over ``(k, 2)`` arrays of
-        row positions, each pair of the tile with a cell of one next to a cell of the other once.
+        ``(rows, chunks)``: the rows sorted by ``seq_id`` (empty when the task has none) and an
+        iterator over ``(k, 2)`` arrays of row positions, each pair of the tile with a cell of one
+        next to a cell of the other once.
     """
-    rows, left, right = tile_sides(rows, groups)
+    parts = [b for b in batches if len(b)]
+    if not parts:
+        return pd.DataFrame(), iter(())
+    rows, left, right = tile_sides(pd.concat(parts, ignore_index=True), groups)
     if rows.empty or (only_new and not rows.is_new.any()):
         return rows, iter(())
     own, near = occupancy_bits(list(rows.cells))
@@ -285,10 +289,9 @@ def grid_candidate_pairs(spark, blocks_df, eps: float, delta: float, projection:
     groups = tile_groups(partitions)
 
     def pairs_of_tile(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
-        parts = [b for b in batches if len(b)]
-        if not parts:
+        rows, chunks = tile_candidates(batches, groups, only_new)
+        if rows.empty:
             return
-        rows, chunks = tile_candidates(pd.concat(parts, ignore_index=True), groups, only_new)
         ids = rows.seq_id.to_numpy(dtype=object)
         for found in chunks:
             yield pd.DataFrame({"seq_a": ids[found[:, 0]], "seq_b": ids[found[:, 1]]})
@@ -315,10 +318,9 @@ def count_grid_candidates(cells_df, groups: int, only_new: bool = False):
     """
 
     def count_tile(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
-        parts = [b for b in batches if len(b)]
-        if not parts:
+        rows, chunks = tile_candidates(batches, groups, only_new)
+        if rows.empty:
             return
-        rows, chunks = tile_candidates(pd.concat(parts, ignore_index=True), groups, only_new)
         yield pd.DataFrame({"tile": [int(rows.tile.iloc[0])], "sequences": [len(rows)],
                             "pairs": [sum(len(found) for found in chunks)]})
 

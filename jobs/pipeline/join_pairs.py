@@ -79,10 +79,9 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
     runs = sorted(runs)
 
     def join_tile(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
-        parts = [b for b in batches if len(b)]
-        if not parts:
+        rows, chunks = tile_candidates(batches, groups, only_new)
+        if rows.empty:
             return
-        rows, chunks = tile_candidates(pd.concat(parts, ignore_index=True), groups, only_new)
         chunks = list(chunks)  # bounded by a tile's pairs; tells which features the task needs
         grid_pairs = sum(len(found) for found in chunks)
         results = _PairResults()
