@@ -503,3 +503,12 @@ def naive_projected_near_pairs(refs_by_seq, projection, reach, new=None):
     coords = {s: naive_projections(refs, projection) for s, refs in refs_by_seq.items()}
     return {(a, b) for a, b in _sequence_pairs(refs_by_seq, new)
             if any(max(abs(x - y) for x, y in zip(p, q)) < reach for p in coords[a] for q in coords[b])}
+
+
+def naive_longest_run(flags):
+    """Length of the longest run of consecutive true values."""
+    best = run = 0
+    for flag in flags:
+        run = run + 1 if flag else 0
+        best = max(best, run)
+    return best

@@ -16,8 +16,9 @@ from .connection import Connection, connections_from_array
 from .filtering import _candidate_regions, _sorted_regions, whole_matrix_region
 from .flooding import flood_region, flood_region_counted
 from .matching import matching_matrix_trusted
-from .screened_distance import screen_pair
 from .maximal import maximal_rows
+from .region_runs import region_may_connect
+from .screened_distance import Frames32, screen_pair
 from .skywave import skywave_region
 from .stats import JoinStats
 from .summary import Summary, check_summary, summarize
@@ -206,6 +207,7 @@ def _join_pairwise(P, Q, eps, l, method, use_filter) -> tuple[np.ndarray, JoinSt
 def join_trusted(
     P: np.ndarray, Q: np.ndarray, sP: Summary, sQ: Summary, eps: float, l: int, *,
     method: str = "flood", use_filter: bool = True, blocks: BlockCandidates | None = None,
+    frames32: tuple[Frames32, Frames32] | None = None,
 ) -> tuple[np.ndarray, JoinStats]:
     """Join two checked sequences block-wise with their summaries; nothing is re-checked.
 
@@ -231,6 +233,9 @@ def join_trusted(
     blocks : BlockCandidates, optional
         :func:`wtsj_core.blockwise.block_candidates` of these summaries, if the caller's pre-test
         already made it (with ``use_filter``); the block matrix is then not built again.
+    frames32 : tuple of Frames32, optional
+        :func:`wtsj_core.screened_distance.frames32` of ``P`` and ``Q``, made once per sequence
+        by callers that join it many times.
 
     Returns
     -------
@@ -240,7 +245,7 @@ def join_trusted(
     stats = JoinStats(len(P), len(Q))
     if l > len(P) or l > len(Q):
         return _EMPTY.copy(), stats
-    return _finish(_join_blockwise(P, Q, sP, sQ, eps, l, method, use_filter, stats, blocks), stats)
+    return _finish(_join_blockwise(P, Q, sP, sQ, eps, l, method, use_filter, stats, blocks, frames32), stats)
 
 
 def _finish(rows: np.ndarray, stats: JoinStats) -> tuple[np.ndarray, JoinStats]:
@@ -249,7 +254,8 @@ def _finish(rows: np.ndarray, stats: JoinStats) -> tuple[np.ndarray, JoinStats]:
     return rows, stats
 
 
-def _join_blockwise(P, Q, sP: Summary, sQ: Summary, eps, l, method, use_filter, stats, blocks=None) -> np.ndarray:
+def _join_blockwise(P, Q, sP: Summary, sQ: Summary, eps, l, method, use_filter, stats, blocks=None,
+                    frames32=None) -> np.ndarray:
     stats.blocks_p, stats.blocks_q = sP.n_blocks, sQ.n_blocks
     t0 = perf_counter()
     B = block_matching_matrix(sP, sQ, eps) if blocks is None else blocks.matrix
@@ -260,8 +266,19 @@ def _join_blockwise(P, Q, sP: Summary, sQ: Summary, eps, l, method, use_filter, 
     stats.seconds["matrix"] += t1 - t0
     stats.seconds["filter"] += perf_counter() - t1
     found = [_EMPTY]
-    screen = screen_pair(P, Q, eps, sP.delta, sQ.delta) if len(regions) else None
+    p32, q32 = (None, None) if frames32 is None else frames32
+    screen = screen_pair(P, Q, eps, sP.delta, sQ.delta, p32=p32, q32=q32) if len(regions) else None
+    # A region the frame-level filter would drop at once is told apart without filling it.
+    probe = use_filter and screen is not None
+    BT = np.ascontiguousarray(B.T) if probe else None
     for region in regions:
+        if probe:
+            t2 = perf_counter()
+            may_connect, computed = region_may_connect(P, Q, sP, sQ, B, BT, region, eps, l, screen)
+            stats.distances_computed += computed
+            stats.seconds["filter"] += perf_counter() - t2
+            if not may_connect:
+                continue
         t2 = perf_counter()
         M, computed = region_matrix(P, Q, sP, sQ, B, region, eps, screen)
         stats.seconds["matrix"] += perf_counter() - t2

@@ -23,6 +23,7 @@ block-wise fill skips its row or column there without computing any of its dista
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -84,6 +85,29 @@ def float32_frames(P: np.ndarray) -> np.ndarray:
     return _padded32(P)[0]
 
 
+class Frames32(NamedTuple):
+    """A sequence's float32 copy for the screen, with the magnitudes its thresholds depend on.
+
+    Attributes
+    ----------
+    frames : numpy.ndarray
+        :func:`float32_frames` of the sequence.
+    largest : float
+        Largest absolute value of a feature.
+    norm : float
+        Largest Euclidean norm of a frame.
+    """
+
+    frames: np.ndarray
+    largest: float
+    norm: float
+
+
+def frames32(P: np.ndarray) -> Frames32:
+    """Return the :class:`Frames32` of checked float64 frames ``P``, to screen many pairs with it."""
+    return Frames32(*_padded32(P))
+
+
 def _padded32(P: np.ndarray):
     m, d = P.shape
     out = np.zeros((m, -(-d // _LANES) * _LANES), dtype=np.float32)
@@ -119,7 +143,8 @@ def screen_thresholds(dim: int, norm_p: float, norm_q: float, eps: float) -> tup
 
 
 def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float, delta_p: float | None = None,
-                delta_q: float | None = None) -> Screen | None:
+                delta_q: float | None = None, *, p32: Frames32 | None = None,
+                q32: Frames32 | None = None) -> Screen | None:
     """Prepare the float32 screen of two checked sequences, or None where float32 could overflow.
 
     Parameters
@@ -130,6 +155,8 @@ def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float, delta_p: float | None 
         Matching threshold.
     delta_p, delta_q : float, optional
         Block radii of the summaries of P and Q, for the frame-to-block screen.
+    p32, q32 : Frames32, optional
+        :func:`frames32` of ``P`` and ``Q``, made once for a sequence joined many times.
 
     Returns
     -------
@@ -137,8 +164,8 @@ def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float, delta_p: float | None 
         None when a value exceeds :data:`wtsj_core.matching.FLOAT32_SAFE_MAGNITUDE`; the caller
         then decides every distance in float64.
     """
-    P32, largest_p, norm_p = _padded32(P)
-    Q32, largest_q, norm_q = _padded32(Q)
+    P32, largest_p, norm_p = frames32(P) if p32 is None else p32
+    Q32, largest_q, norm_q = frames32(Q) if q32 is None else q32
     if max(largest_p, largest_q) > FLOAT32_SAFE_MAGNITUDE:
         return None
     dim = P.shape[1]

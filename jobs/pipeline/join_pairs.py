@@ -72,6 +72,7 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
     """
     from wtsj_core import join_trusted, summarize
     from wtsj_core.blockwise import BlockBank
+    from wtsj_core.screened_distance import frames32
     from wtsj_core.validation import check_sequence
 
     from .tiles import tile_sequences
@@ -93,15 +94,17 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
             position = np.full(len(rows), -1, dtype=np.int64)
             position[needed] = np.arange(len(needed))
             # Checked once per task: float64 frames and their summary, shared by all its pairs.
-            prepared = [(P, summarize(P, delta)) for P in (check_sequence(features[ids[k]], ids[k]) for k in needed)]
-            bank = BlockBank([summary for _, summary in prepared])
+            prepared = [(P, summarize(P, delta), frames32(P))
+                        for P in (check_sequence(features[ids[k]], ids[k]) for k in needed)]
+            bank = BlockBank([summary for _, summary, _ in prepared])
             for found in chunks:
                 a, b = position[found[:, 0]], position[found[:, 1]]
                 for x, y, blocks in zip(a, b, bank.candidates(a, b, eps, l)):
                     if blocks is None:
                         continue
-                    (P, sP), (Q, sQ) = prepared[x], prepared[y]
-                    found_rows, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method, blocks=blocks)
+                    (P, sP, P32), (Q, sQ, Q32) = prepared[x], prepared[y]
+                    found_rows, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method, blocks=blocks,
+                                                     frames32=(P32, Q32))
                     sa, sb = ids[needed[x]], ids[needed[y]]
                     results.add(sa, versions[sa], sb, versions[sb], stats.regions > 0, P, Q, found_rows, eps)
         if results.pairs:

@@ -41,6 +41,7 @@ from wtsj_core import Summary, join_trusted, summarize
 from wtsj_core.block_pairs import block_threshold, cell_side, grid_pairs, grid_rows
 from wtsj_core.blockwise import matched_blocks_may_connect
 from wtsj_core.grid import cell_keys, fit_projection, sample_rows
+from wtsj_core.screened_distance import frames32
 from wtsj_core.validation import check_sequence
 
 _THREADS = os.cpu_count() or 1
@@ -99,6 +100,7 @@ class BlockIndex:
             raise ValueError("features and summaries must cover the same sequences")
         self._features = {s: check_sequence(features[s], s) for s in self.seq_ids}  # joined unchecked later
         self._summaries = {s: summaries[s] for s in self.seq_ids}
+        self._screens: dict = {}  # seq_id -> frames32, made on first use
         projection = np.ascontiguousarray(projection, dtype=np.float64)
         dims = {f.shape[1] for f in self._features.values()}
         if len(dims) > 1:
@@ -251,6 +253,13 @@ class BlockIndex:
         stats.seconds["filter"] += perf_counter() - t1
         return survivors
 
+    def _frames32(self, seq_id: str):
+        # Made on a sequence's first join and kept (a lost race only makes it twice).
+        made = self._screens.get(seq_id)
+        if made is None:
+            made = self._screens[seq_id] = frames32(self._features[seq_id])
+        return made
+
     def query_with_stats(self, features) -> tuple[pd.DataFrame, QueryStats]:
         """Join a recording with the library; also report the work done.
 
@@ -277,9 +286,11 @@ class BlockIndex:
         survivors = self.candidates(sP, stats)
         t1 = perf_counter()
 
+        p32 = frames32(P)
+
         def join(seq_id):
             return join_trusted(P, self._features[seq_id], sP, self._summaries[seq_id], self.params.eps,
-                                self.params.l, method=self.params.method)[0]
+                                self.params.l, method=self.params.method, frames32=(p32, self._frames32(seq_id)))[0]
 
         # The core's kernels release the GIL, so candidates join on every core.
         with ThreadPoolExecutor(max_workers=min(_THREADS, max(1, len(survivors)))) as pool:
