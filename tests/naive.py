@@ -324,13 +324,18 @@ def naive_representatives(rows, families, mean_cost):
     return chosen
 
 
-def naive_frame_distance(P, Q, i, j):
-    """Euclidean distance of ``P[i]`` and ``Q[j]``, squares summed in float64 feature by feature."""
+def naive_squared_distance(P, Q, i, j):
+    """Squared distance of ``P[i]`` and ``Q[j]``, squares summed in float64 feature by feature."""
     total = 0.0
     for a, b in zip(P[i], Q[j]):
         diff = float(a) - float(b)
         total += diff * diff
-    return float(np.sqrt(total))
+    return total
+
+
+def naive_frame_distance(P, Q, i, j):
+    """Euclidean distance of ``P[i]`` and ``Q[j]``, squares summed in float64 feature by feature."""
+    return float(np.sqrt(naive_squared_distance(P, Q, i, j)))
 
 
 def naive_best_path(P, Q, connection, eps):

@@ -7,9 +7,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from wtsj_core import Summary, summarize
-from wtsj_core.summary import check_summary
+from wtsj_core.summary import _max_block_distance2, check_summary
 
-from .naive import naive_summarize
+from .naive import naive_squared_distance, naive_summarize
 from .smooth import random_walk
 
 
@@ -88,3 +88,16 @@ def test_summary_with_a_frame_outside_delta_is_rejected():
     loose = Summary(s.start, s.end, s.ref_index, s.refs, 0.01, s.n_frames)
     with pytest.raises(ValueError, match="farther than delta"):
         check_summary(loose, P, "P")
+
+
+@given(walks(max_len=200), st.sampled_from([1e-6, 0.02, 0.1, 0.5]))
+def test_stored_blocks_are_checked_with_the_summing_order_of_summarize(P, delta):
+    # Bit for bit the float64 sum feature by feature, so blocks summarize made are never refused,
+    # even with a frame exactly at delta (a summary checked at its own largest distance passes).
+    s = summarize(P, delta)
+    worst = max(naive_squared_distance(P, P, i, s.ref_index[k])
+                for k in range(s.n_blocks) for i in range(s.start[k], s.end[k] + 1))
+    assert _max_block_distance2(P, s.start, s.end, s.ref_index) == worst
+    tight = Summary(s.start, s.end, s.ref_index, s.refs, float(np.sqrt(worst)) if worst > 0 else 1e-300, s.n_frames)
+    if tight.delta * tight.delta >= worst:
+        check_summary(tight, P, "P")

@@ -42,13 +42,18 @@ def _summarize(P, delta2):
     return starts[:k].copy(), ends[:k].copy(), refs[:k].copy()
 
 
-@numba.njit(cache=True, nogil=True)
 def _max_block_distance2(P, starts, ends, refs):
-    worst = 0.0
-    for k in range(starts.shape[0]):
-        for i in range(starts[k], ends[k] + 1):
-            worst = max(worst, _squared_distance(P, i, P, refs[k]))
-    return worst
+    # The largest squared distance of a frame to its block's reference, summed feature by feature
+    # in float64 as _squared_distance sums it (the same additions in the same order, so the same
+    # bits). In numpy: checking stored blocks starts no compiler, which keeps an index load cheap.
+    if not len(P):
+        return 0.0
+    squares = (P - P[np.repeat(refs, ends - starts + 1)]).T.copy()
+    squares *= squares
+    total = squares[0].copy()
+    for k in range(1, len(squares)):
+        total += squares[k]
+    return float(total.max())
 
 
 @dataclass(frozen=True, eq=False)

@@ -41,8 +41,8 @@ def check_sequence(X, name: str) -> np.ndarray:
     if arr.shape[1] == 0:
         raise ValueError(f"{name} has frames with 0 features")
     arr = np.ascontiguousarray(arr, dtype=np.float64)
-    finite = np.isfinite(arr).all(axis=1)
-    if not finite.all():
+    if not np.isfinite(arr.reshape(-1)).all():  # the common case in one pass; the frames only on failure
+        finite = np.isfinite(arr).all(axis=1)
         bad = int(np.flatnonzero(~finite)[0])
         kind = "NaN" if np.isnan(arr[bad]).any() else "inf"
         raise ValueError(f"{name} frame {bad} contains {kind} ({int((~finite).sum())} bad frames in all)")

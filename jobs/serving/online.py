@@ -138,6 +138,7 @@ class BlockIndex:
             raise QueryError(f"run {params.run_id} in {out} stored no grid projection")
         versions = library_versions(out, params)
         features = read_features(out, versions=versions, runs=params.state.done_runs)
+        features = {s: check_sequence(f, s) for s, f in features.items()}  # float64 once, for both uses
         missing = sorted(set(versions) - set(features))
         if missing:
             raise QueryError(f"{out}: sequences table lacks joined sequences {missing[:3]}")
@@ -328,13 +329,19 @@ def _read_summaries(out, features: dict, versions: dict, runs, delta: float) -> 
                                  ("run_id", "in", sorted(runs))])
     blocks = blocks[blocks.version.to_numpy() == blocks.seq_id.map(versions).to_numpy()]
     blocks = blocks.drop_duplicates(["seq_id", "block_idx"]).sort_values(["seq_id", "block_idx"], kind="stable")
+    # One slice of the sorted columns per sequence (grouping in pandas costs more than the rest).
+    seq = blocks.seq_id.to_numpy(dtype=object)
+    first = np.flatnonzero(np.r_[True, seq[1:] != seq[:-1]]) if len(seq) else np.zeros(0, dtype=np.int64)
+    bounds = np.r_[first, len(seq)]
+    block_idx, columns = blocks.block_idx.to_numpy(), {name: blocks[name].to_numpy() for name in ("start", "end",
+                                                                                                   "ref_index")}
     summaries = {}
-    for seq_id, group in blocks.groupby("seq_id", sort=False):
-        if not np.array_equal(group.block_idx.to_numpy(), np.arange(len(group))):
-            raise QueryError(f"{out}: blocks of {seq_id} (delta {delta:g}) are not numbered 0..{len(group) - 1}")
-        columns = {name: group[name].to_numpy() for name in ("start", "end", "ref_index")}
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        seq_id = seq[a]
+        if not np.array_equal(block_idx[a:b], np.arange(b - a)):
+            raise QueryError(f"{out}: blocks of {seq_id} (delta {delta:g}) are not numbered 0..{b - a - 1}")
         try:
-            summaries[seq_id] = Summary.from_columns(columns, features[seq_id], delta)
+            summaries[seq_id] = Summary.from_columns({k: v[a:b] for k, v in columns.items()}, features[seq_id], delta)
         except ValueError as exc:
             raise QueryError(f"{out}: blocks of {seq_id} do not fit its features: {exc}") from None
     missing = sorted(set(features) - set(summaries))
