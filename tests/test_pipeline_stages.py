@@ -1,7 +1,8 @@
 """Each Spark stage of the pipeline, alone, on a small DataFrame, against an independent computation.
 
 * ingest:      the rows equal ``np.load`` / ``load_features`` of each file, bad files become error rows;
-* summarize:   the blocks equal the literal Alg. 5 of :func:`tests.naive.naive_summarize`;
+* summarize:   the blocks equal the literal Alg. 5 of :func:`tests.naive.naive_summarize`, whether
+               made from the table or by ingest while it parses;
 * join_pairs:  the connections read back from a Delta ``sequences`` table equal the BFS reference
                :func:`tests.naive.naive_l_eps_join` on every pair, and every connectable pair
                passed the block-level pre-test and was refined.
@@ -22,7 +23,7 @@ from jobs.pipeline.ingest import ingest
 from jobs.pipeline.grid_join import SEQUENCE_CELLS
 from jobs.pipeline.join_pairs import connection_rows, join_tiles
 from jobs.results_folder.schemas import CONNECTIONS, SEQUENCES
-from jobs.pipeline.summarize import summarize_sequences
+from jobs.pipeline.summarize import blocks_of_ingested, summarize_sequences
 from jobs.pipeline.tables import append
 from wtsj_core.mocap import load_features
 
@@ -85,6 +86,39 @@ def test_ingest_parses_good_files_exactly_and_turns_bad_files_into_error_rows(sp
             assert (r.status, r.features, r.n_frames, r.dim) == ("error", None, 0, 0)
     assert rows["walk_nan"].error == "walk_nan.npy: frame 7 is not finite"
     assert "02_09.amc" in rows["02_09"].error and "file ends mid-frame" in rows["02_09"].error
+
+
+def test_ingest_that_summarizes_makes_the_blocks_of_the_stored_features(spark, tmp_path):
+    """ingest(delta=...) rows, turned into blocks rows, equal Alg. 5 on the features it stored; errors have none."""
+    rng = np.random.default_rng(5)
+    walks = {f"walk_{k}": random_walk(rng, n, 30, 0.02).astype(np.float32) for k, n in enumerate((64, 150, 99))}
+    for seq_id, feats in walks.items():
+        np.save(tmp_path / f"{seq_id}.npy", feats)
+    (tmp_path / "broken.npy").write_bytes(b"not an npy file")
+    files = [(s, 2, "walk", str(tmp_path / f"{s}.npy")) for s in [*walks, "broken"]]
+    files += [("02_01", 2, "02", str(SAMPLE / "subjects/02/02_01.amc"))]
+    files_df = spark.createDataFrame(files, "seq_id string, version int, subject string, source string")
+    ingested = ingest(files_df, "run-8", delta=0.1).cache()
+    try:
+        rows = {r.seq_id: r for r in ingested.collect()}
+        assert rows["broken"].status == "error" and rows["broken"].block_start is None
+        got = {}
+        for r in blocks_of_ingested(ingested, 0.1, "run-8").collect():
+            assert (r.version, r.delta, r.run_id) == (2, 0.1, "run-8")
+            got.setdefault(r.seq_id, []).append(r)
+        only = {r.seq_id for r in blocks_of_ingested(ingested, 0.1, "run-8", ["walk_1"]).collect()}
+    finally:
+        ingested.unpersist()
+    assert sorted(got) == sorted([*walks, "02_01"]) and only == {"walk_1"}
+    for seq_id, blocks in got.items():
+        stored = np.asarray(rows[seq_id].features, dtype=np.float32).reshape(-1, 30)
+        blocks.sort(key=lambda r: r.block_idx)
+        expected = naive_summarize(stored, 0.1)
+        assert len(expected) > 1
+        assert [r.block_idx for r in blocks] == list(range(len(expected)))
+        assert [(r.start, r.end, r.ref_index) for r in blocks] == expected
+        for r in blocks:
+            assert np.array_equal(np.asarray(r.ref, dtype=np.float32), stored[r.ref_index])
 
 
 # -- stage 2: summarize ---------------------------------------------------------------------------

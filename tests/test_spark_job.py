@@ -9,6 +9,7 @@ from jobs.pipeline.run import run_all_pairs
 from jobs.results import read_table
 
 from .mocap_helpers import SAMPLE
+from .naive import naive_summarize
 from .spark_helpers import (
     delta_versions, expected_connections, job_config, job_connections, library_features,
     write_walk_library,
@@ -98,6 +99,31 @@ def test_other_parameters_are_kept_apart(spark, tmp_path):
     assert set(job_connections(spark, out)) == default_rows
     feats = library_features(lib)
     assert set(job_connections(spark, out, eps=0.3, l=40)) == expected_connections(feats, 0.3, 40)
+
+
+def test_a_new_delta_summarizes_stored_versions_from_the_table_and_new_files_while_ingesting(spark, tmp_path):
+    # Under delta 0.2 the four stored versions have no blocks yet (made from the sequences table)
+    # while the two new files get theirs from ingest: both kinds equal Alg. 5, and the answer the core's.
+    full_lib = write_walk_library(tmp_path / "lib", 6, seed=3)
+    lib = tmp_path / "grow"
+    lib.mkdir()
+    files = sorted(full_lib.glob("*.npy"))
+    for f in files[:4]:
+        shutil.copy(f, lib / f.name)
+    out = tmp_path / "out"
+    run_all_pairs(spark, job_config(lib, out))
+    for f in files[4:]:
+        shutil.copy(f, lib / f.name)
+    second = run_all_pairs(spark, job_config(lib, out, delta=0.2))
+    assert second.status == "done" and second.sequences_new == 6
+    feats = library_features(full_lib)
+    assert set(job_connections(spark, out, delta=0.2)) == expected_connections(feats, 0.25, 60)
+    blocks = read_table(out, "blocks", filters=[("delta", "=", 0.2)])
+    assert set(blocks.run_id) == {second.run_id} and sorted(set(blocks.seq_id)) == sorted(feats)
+    for seq_id, group in blocks.groupby("seq_id"):
+        group = group.sort_values("block_idx")
+        expected = naive_summarize(np.asarray(feats[seq_id], dtype=np.float32), 0.2)
+        assert list(zip(group.start, group.end, group.ref_index)) == expected
 
 
 def test_malformed_files_become_error_rows_and_the_job_goes_on(spark, tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from jobs.runtime.config import IngestConfig
@@ -11,6 +12,10 @@ from jobs.results_folder.file_identity import recording_files, recording_identit
 from jobs.results_folder.schemas import SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED, column_names
 from wtsj_core.feature_file import FEATURE_SUFFIX, read_feature_file
 from wtsj_core.mocap import FEATURE_DIM
+
+# What ingest adds when it also summarizes: each ok sequence's blocks, as parallel arrays (the
+# references flattened, ``dim`` floats per block).
+BLOCK_COLUMNS = "block_start array<int>, block_end array<int>, block_ref_index array<int>, block_refs array<float>"
 
 
 def library_files(library: str | Path) -> list[tuple[str, Path]]:
@@ -104,7 +109,7 @@ def _error_row(row: dict, reason: str) -> dict:
     return row | {"n_frames": 0, "dim": 0, "features": None, "status": STATUS_ERROR, "error": reason}
 
 
-def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig()):
+def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig(), delta: float | None = None):
     """Parse every listed file in parallel (``mapInPandas``) into ``sequences`` rows.
 
     Parameters
@@ -115,6 +120,10 @@ def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig()):
         Recorded on every row.
     settings : jobs.runtime.config.IngestConfig, optional
         Library frame rate, up axis and joint map (:func:`load_sequence`).
+    delta : float, optional
+        Also summarize every ok sequence into blocks of this radius in the same pass, while its
+        features are at hand: the rows then carry :data:`BLOCK_COLUMNS` too (null on errors),
+        which :func:`jobs.pipeline.summarize.blocks_of_ingested` turns into ``blocks`` rows.
 
     Returns
     -------
@@ -122,10 +131,31 @@ def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig()):
         Rows of the ``sequences`` schema; failures have status ``error`` and the reason.
     """
     columns = column_names(SEQUENCES)
+    schema = SEQUENCES if delta is None else f"{SEQUENCES}, {BLOCK_COLUMNS}"
 
     def parse(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
         for batch in batches:
             rows = [load_sequence(r.seq_id, r.version, r.subject, r.source, run_id, settings) for r in batch.itertuples()]
-            yield pd.DataFrame(rows, columns=columns)
+            frame = pd.DataFrame(rows, columns=columns)
+            yield frame if delta is None else _with_blocks(frame, delta)
 
-    return files_df.repartition(max(1, files_df.rdd.getNumPartitions())).mapInPandas(parse, SEQUENCES)
+    return files_df.repartition(max(1, files_df.rdd.getNumPartitions())).mapInPandas(parse, schema)
+
+
+def _with_blocks(frame: pd.DataFrame, delta: float) -> pd.DataFrame:
+    # The blocks of each ok row, from its features exactly as stored (float32), as
+    # jobs.pipeline.summarize.summarize_sequences computes them from the table.
+    from wtsj_core import summarize
+
+    from .summarize import features_of
+
+    made = {name: [None] * len(frame) for name in column_names(BLOCK_COLUMNS)}
+    for k, row in enumerate(frame.itertuples()):
+        if row.status != STATUS_OK:
+            continue
+        summary = summarize(features_of(row), delta)
+        made["block_start"][k] = summary.start.astype(np.int32)
+        made["block_end"][k] = summary.end.astype(np.int32)
+        made["block_ref_index"][k] = summary.ref_index.astype(np.int32)
+        made["block_refs"][k] = summary.refs.astype(np.float32).reshape(-1)
+    return frame.assign(**made)

@@ -33,7 +33,8 @@ from datetime import datetime, timezone
 from jobs.results_folder.folder_format import claim_folder
 from jobs.results_folder.lease import Lease, LeaseBusy, acquire
 from jobs.results_folder.runs_log import current_versions, dead_runs, done_run_ids
-from jobs.results_folder.schemas import BLOCKS, JOINED, SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED
+from jobs.results_folder.schemas import (BLOCKS, JOINED, SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED,
+                                         column_names)
 
 from . import tables
 from .caching import CacheScope
@@ -56,6 +57,8 @@ class _Library:
     new_ids: list  # ok sequences not joined at their current version under the run's parameters
     frames: dict  # seq_id -> frames
     valid_runs: set = field(default_factory=set)  # runs whose rows count for this run
+    ingested: object = None  # this run's cached ingest output, with the blocks it made (or None)
+    ingested_ok: set = field(default_factory=set)  # the ok sequences in it
 
 
 def new_run_id() -> str:
@@ -317,10 +320,13 @@ def _ingest_step(run: _Run, done, current, marks, to_ingest, removed) -> _Librar
 
     from .ingest import ingest, removed_row
 
-    frames = []
+    frames, ingested = [], None
     if to_ingest:
+        # Summarized in the same pass (the features are at hand) and cached: the summarize
+        # step appends those blocks without reading the features back.
         files = run.spark.createDataFrame(to_ingest, "seq_id string, version int, subject string, source string")
-        frames.append(ingest(files, run.run_id, run.config.ingest))
+        ingested = run.cache.persist(ingest(files, run.run_id, run.config.ingest, delta=run.config.join.delta))
+        frames.append(ingested.select(*column_names(SEQUENCES)))
     if removed:
         gone = [removed_row(s, v, src, run.run_id) for s, v, src in removed]
         frames.append(run.spark.createDataFrame(gone, SEQUENCES))
@@ -344,7 +350,9 @@ def _ingest_step(run: _Run, done, current, marks, to_ingest, removed) -> _Librar
     s.sequences_new = len(new_ids)
     old = len(versions) - len(new_ids)
     s.pairs_considered = len(versions) * (len(versions) - 1) // 2 - old * (old - 1) // 2
-    return _Library(versions, new_ids, {str(k): int(n) for k, n in ok.n_frames.items()}, valid)
+    ingested_ok = {str(seq) for seq in own.seq_id[own.status == STATUS_OK]}
+    return _Library(versions, new_ids, {str(k): int(n) for k, n in ok.n_frames.items()}, valid, ingested,
+                    ingested_ok)
 
 
 def _current_rows(run: _Run, df, library: _Library):
@@ -360,7 +368,7 @@ def _summarize_step(run: _Run, library: _Library):
     # Blocks of every current ok version, computed once per version and delta.
     from pyspark.sql import functions as F
 
-    from .summarize import summarize_sequences
+    from .summarize import blocks_of_ingested, summarize_sequences
 
     delta = run.config.join.delta
 
@@ -376,9 +384,20 @@ def _summarize_step(run: _Run, library: _Library):
     with run.stage("summarize") as stage:
         stage.rows_in = len(missing)
         if missing:
-            seqs = tables.spark_table(run.spark, run.out, "sequences", SEQUENCES).where(F.col("status") == STATUS_OK)
-            seqs = _current_rows(run, seqs.where(F.col("seq_id").isin(missing)), library)
-            stage.rows_out = run.append(summarize_sequences(seqs, delta, run.run_id), "blocks")
+            # Blocks ingest made in this run are taken as they are; other versions lacking blocks
+            # for this delta (made by earlier runs) are summarized from the table.
+            made = sorted(set(missing) & library.ingested_ok)
+            rest = sorted(set(missing) - library.ingested_ok)
+            parts = [blocks_of_ingested(library.ingested, delta, run.run_id, made)] if made else []
+            if rest:
+                seqs = tables.spark_table(run.spark, run.out, "sequences", SEQUENCES).where(F.col("status") == STATUS_OK)
+                seqs = _current_rows(run, seqs.where(F.col("seq_id").isin(rest)), library)
+                parts.append(summarize_sequences(seqs, delta, run.run_id))
+            blocks = parts[0] if len(parts) == 1 else parts[0].unionByName(parts[1])
+            stage.rows_out = run.append(blocks, "blocks")
+            if set(library.versions) <= set(made):
+                # Every current block is one this run made: the grid reads them from the cache.
+                return blocks_of_ingested(library.ingested, delta, run.run_id, made)
     return current_blocks()
 
 
@@ -403,6 +422,8 @@ def _grid_step(run: _Run, library: _Library, blocks):
         cells = run.cache.persist(cells)
         stage.rows_in = len(library.versions)
         stage.rows_out = cells.count()
+    if library.ingested is not None:
+        library.ingested.unpersist()  # its features are in the table, its blocks in the cells
     return projection, cells
 
 
