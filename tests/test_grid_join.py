@@ -293,6 +293,10 @@ def test_tile_groups_bound_the_group_size():
     assert tile_groups(8) == 2 and tile_groups(1) == 1 and tile_groups(9) == 3
     assert tile_groups(4, sequences=80_000, max_group=2000) == 40
     assert tile_groups(4, sequences=2001, max_group=2000) == 2
+    # A small library gets fewer, fuller tiles than the parallelism asks for; a large one does not.
+    assert tile_groups(16, sequences=3) == 1 and tile_groups(16, sequences=24) == 3
+    assert tile_groups(16, sequences=968) == 4 and tile_groups(16, sequences=968, min_group=0) == 4
+    assert tile_groups(16, sequences=20, min_group=0) == 4
 
 
 def test_neighbour_cell_pairs_are_unordered_and_complete():

@@ -116,7 +116,8 @@ def run_all_pairs(spark, config, *, partitions: int | None = None, log=print,
     config : jobs.runtime.config.Config
         Parameters and paths.
     partitions : int, optional
-        Tasks for the join stage (default: 4 x default parallelism).
+        About this many tasks for the join stage (default: 8 x default parallelism; tile tasks
+        vary in cost, so several per core keep the cores busy to the end).
     log : callable
         Receives progress lines.
     checkpoint : callable, optional
@@ -148,7 +149,7 @@ def run_all_pairs(spark, config, *, partitions: int | None = None, log=print,
         lease = acquire(config.out, summary.run_id, config.runs.lease_timeout, wait=wait)
     if lease.broke is not None:
         log(f"took over the lease of {lease.broke.describe()}: it counts as dead")
-    partitions = partitions or 4 * spark.sparkContext.defaultParallelism
+    partitions = partitions or 8 * spark.sparkContext.defaultParallelism
     with lease.start_renewing(), CacheScope() as cache:
         run = _Run(spark, config, summary, lease, checkpoint, cache, log, started)
         try:

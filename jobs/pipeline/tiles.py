@@ -15,9 +15,13 @@ import pandas as pd
 
 # Sequences per group at most: a tile task holds two groups' features.
 MAX_GROUP_SEQUENCES = 2000
+# Sequences per group at least, where parallelism asks for more groups: a tile task costs a
+# feature read and a worker round trip before its first pair.
+MIN_GROUP_SEQUENCES = 8
 
 
-def tile_groups(partitions: int, sequences: int = 0, max_group: int = MAX_GROUP_SEQUENCES) -> int:
+def tile_groups(partitions: int, sequences: int = 0, max_group: int = MAX_GROUP_SEQUENCES,
+                min_group: int = MIN_GROUP_SEQUENCES) -> int:
     """Sequence groups g per side of the tiling.
 
     Parameters
@@ -28,13 +32,20 @@ def tile_groups(partitions: int, sequences: int = 0, max_group: int = MAX_GROUP_
         Sequences in the library; groups hold at most ``max_group`` of them on average.
     max_group : int
         Largest average group.
+    min_group : int
+        Smallest average group worth a task of its own, where ``partitions`` asks for more
+        groups than that (a small library gets fewer, fuller tiles). 0 leaves it out.
 
     Returns
     -------
     int
-        ``max(isqrt(partitions), ceil(sequences / max_group))``, at least 1.
+        ``max(min(isqrt(partitions), ceil(sequences / min_group)), ceil(sequences / max_group))``,
+        at least 1.
     """
-    return max(1, math.isqrt(max(1, partitions)), -(-int(sequences) // max(1, int(max_group))))
+    wanted = math.isqrt(max(1, partitions))
+    if min_group > 0 and sequences > 0:
+        wanted = min(wanted, -(-int(sequences) // int(min_group)))
+    return max(1, wanted, -(-int(sequences) // max(1, int(max_group))))
 
 
 def sequence_group(groups: int):
