@@ -7,7 +7,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from wtsj_core import l_eps_join
-from wtsj_core.transitions import best_cut, best_path, connection_families, family_representatives
+from wtsj_core.transitions import (best_cut, best_path, connection_families, family_representatives,
+                                   pair_transitions)
 
 from .naive import (naive_best_cut, naive_best_path, naive_best_path_cost, naive_families, naive_matching_matrix,
                     naive_representatives)
@@ -78,6 +79,30 @@ def test_one_representative_per_family_chosen_by_length_then_path_cost(rows, see
         key = lambda k: (-min(rows[k][1] - rows[k][0], rows[k][3] - rows[k][2]),  # noqa: E731
                          -(rows[k][1] - rows[k][0] + rows[k][3] - rows[k][2]), costs[k], k)
         assert [k for k in members if chosen[k]] == [min(members, key=key)]
+
+
+@st.composite
+def tied_interval_sets(draw):
+    """Near-copies of a few lengths: members often tie for their family's longest."""
+    rows = []
+    for _ in range(draw(st.integers(1, 10))):
+        p0, q0 = draw(st.integers(0, 12)), draw(st.integers(0, 12))
+        rows.append((p0, p0 + draw(st.sampled_from([8, 9])), q0, q0 + draw(st.sampled_from([8, 9]))))
+    return rows
+
+
+@given(st.one_of(interval_sets(), tied_interval_sets()), st.integers(0, 2**32 - 1), st.sampled_from([2, 3]))
+def test_pair_transitions_equal_the_references_with_every_path_cost(rows, seed, levels):
+    # Few distinct frame values: many members tie for their family's longest and the paths decide.
+    rng = np.random.default_rng(seed)
+    P = rng.integers(0, levels, (100, 2)).astype(np.float64)
+    Q = rng.integers(0, levels, (100, 2)).astype(np.float64)
+    eps = 10.0  # every pair matches, so every connection has a path
+    families, chosen = pair_transitions(P, Q, rows, eps)
+    want = naive_families(rows)
+    assert families.tolist() == want
+    reference = [naive_best_path(P, Q, r, eps) for r in rows]
+    assert chosen.tolist() == naive_representatives(rows, want, lambda k: reference[k][1] / len(reference[k][0]))
 
 
 def test_real_pair_bundles_into_few_families_with_the_reference_paths_and_representatives(cmu_dir):

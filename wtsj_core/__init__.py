@@ -4,8 +4,8 @@ Public API: :func:`join_matrix`, :func:`l_eps_join`, :class:`Connection`, plus t
 :func:`matching_matrix`, :func:`candidate_regions`, :func:`maximal_connections`, block
 summaries (:func:`summarize`) and :func:`join_sequences` (connections plus :class:`JoinStats`), its unchecked engine
 :func:`join_trusted`, :func:`score_and_time_scale` and :func:`resample_frames`; from connections
-to transitions: :func:`connection_families`, :func:`family_representatives`, :func:`best_path`
-and :func:`best_cut`.
+to transitions: :func:`connection_families`, :func:`family_representatives`, :func:`pair_transitions`,
+:func:`best_path` and :func:`best_cut`.
 """
 from .connection import Connection, score_and_time_scale
 from .filtering import candidate_regions
@@ -15,7 +15,7 @@ from .maximal import maximal_connections
 from .resample import resample_frames
 from .stats import JoinStats
 from .summary import Summary, summarize
-from .transitions import best_cut, best_path, connection_families, family_representatives
+from .transitions import best_cut, best_path, connection_families, family_representatives, pair_transitions
 
 __all__ = [
     "Connection",
@@ -23,6 +23,7 @@ __all__ = [
     "best_path",
     "connection_families",
     "family_representatives",
+    "pair_transitions",
     "candidate_regions",
     "JoinStats",
     "Summary",

@@ -81,13 +81,96 @@ def connection_families(rows) -> np.ndarray:
         ``(k,)`` int64 family ids, 0 for the family of ``rows[0]``, then in order of first member.
     """
     rows = np.ascontiguousarray(np.asarray(rows, dtype=np.int64).reshape(-1, 4))
-    if not len(rows):
-        return np.zeros(0, dtype=np.int64)
-    roots = _family_roots(rows)
-    _, first, inverse = np.unique(roots, return_index=True, return_inverse=True)
-    rank = np.empty(len(first), dtype=np.int64)
-    rank[np.argsort(first)] = np.arange(len(first))  # number families by their first member
-    return rank[inverse.reshape(-1)]
+    return _numbered(_family_roots(rows))
+
+
+@numba.njit(cache=True, nogil=True)
+def _numbered(roots):
+    # Component ids 0, 1, ... in the order of each component's first member.
+    k = roots.shape[0]
+    label = np.full(k, -1, dtype=np.int64)
+    out = np.empty(k, dtype=np.int64)
+    count = 0
+    for i in range(k):
+        root = roots[i]
+        if label[root] < 0:
+            label[root] = count
+            count += 1
+        out[i] = label[root]
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _longest_members(rows, families, n_families):
+    # Per connection: does it have its family's longest key (score, then frames), and does it
+    # share that key with another member (then the best path decides between them)?
+    k = rows.shape[0]
+    score = np.empty(k, dtype=np.int64)
+    frames = np.empty(k, dtype=np.int64)
+    best_score = np.full(n_families, -1, dtype=np.int64)
+    best_frames = np.full(n_families, -1, dtype=np.int64)
+    for i in range(k):
+        p_len, q_len = rows[i, 1] - rows[i, 0] + 1, rows[i, 3] - rows[i, 2] + 1
+        score[i], frames[i] = min(p_len, q_len), p_len + q_len
+        f = families[i]
+        if score[i] > best_score[f] or (score[i] == best_score[f] and frames[i] > best_frames[f]):
+            best_score[f], best_frames[f] = score[i], frames[i]
+    top = np.zeros(k, dtype=np.bool_)
+    holders = np.zeros(n_families, dtype=np.int64)
+    for i in range(k):
+        f = families[i]
+        top[i] = score[i] == best_score[f] and frames[i] == best_frames[f]
+        holders[f] += top[i]
+    tied = np.zeros(k, dtype=np.bool_)
+    for i in range(k):
+        tied[i] = top[i] and holders[families[i]] > 1
+    return top, tied
+
+
+@numba.njit(cache=True, nogil=True)
+def _chosen(families, n_families, top, mean_costs):
+    # Among each family's longest members, the smallest mean cost, then the first.
+    pick = np.full(n_families, -1, dtype=np.int64)
+    for i in range(families.shape[0]):
+        if top[i]:
+            f = families[i]
+            if pick[f] < 0 or mean_costs[i] < mean_costs[pick[f]]:
+                pick[f] = i
+    chosen = np.zeros(families.shape[0], dtype=np.bool_)
+    for f in range(n_families):
+        chosen[pick[f]] = True
+    return chosen
+
+
+def pair_transitions(P, Q, rows, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Transition families of one pair's connections and each family's representative.
+
+    Parameters
+    ----------
+    P, Q : numpy.ndarray
+        The pair's frames (rows = P).
+    rows : array_like
+        ``(k, 4)`` its maximal connections, inside the sequences.
+    eps : float
+        The matching threshold they were found with.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(family, representative)``, exactly as :func:`connection_families` and
+        :func:`family_representatives` (with every best path's mean cost) give them. The best
+        path is computed only for the members that tie for their family's longest, so it costs
+        nothing where a family has one longest member.
+    """
+    rows = np.ascontiguousarray(np.asarray(rows, dtype=np.int64).reshape(-1, 4))
+    families = _numbered(_family_roots(rows))
+    n_families = int(families.max()) + 1 if len(families) else 0
+    top, tied = _longest_members(rows, families, n_families)
+    mean_costs = np.zeros(len(rows))
+    for k in np.flatnonzero(tied):
+        path, cost = best_path(P, Q, rows[k], eps)
+        mean_costs[k] = cost / len(path)
+    return families, _chosen(families, n_families, top, mean_costs)
 
 
 @numba.njit(cache=True, nogil=True)

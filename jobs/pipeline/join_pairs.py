@@ -19,7 +19,7 @@ from collections.abc import Iterator
 import numpy as np
 import pandas as pd
 
-from wtsj_core import score_and_time_scale
+from wtsj_core import pair_transitions, score_and_time_scale
 
 from .grid_join import tile_candidates
 
@@ -139,7 +139,7 @@ class _PairResults:
         """Add one pair that passed the pre-test, with its maximal connections (possibly none)."""
         self.pairs += 1
         if len(rows):
-            families, representative = pair_families(P, Q, rows, eps)
+            families, representative = pair_transitions(P, Q, rows, eps)
             score, time_scale = score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
             self._rows.append(rows)
             self._extra.append(np.stack([score, families, representative], axis=1).astype(np.int64))
@@ -180,45 +180,6 @@ class _PairResults:
             "representative": nullable(extra[:, 2], bool),
             "grid_pairs": pd.array([None] * len(found), dtype="Int64"),
         })
-
-
-def pair_families(P, Q, rows: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
-    """Transition families of one pair's connections and each family's representative.
-
-    Parameters
-    ----------
-    P, Q : numpy.ndarray
-        The pair's checked frames (rows = P).
-    rows : numpy.ndarray
-        ``(k, 4)`` its maximal connections.
-    eps : float
-        The matching threshold.
-
-    Returns
-    -------
-    tuple of numpy.ndarray
-        ``(family, representative)`` as :func:`wtsj_core.connection_families` and
-        :func:`wtsj_core.family_representatives` give them. The best path (its mean frame
-        distance breaks ties) is computed only for the connections tied for the longest in
-        their family, so it costs nothing where a family has one longest member.
-    """
-    from wtsj_core import best_path, connection_families, family_representatives
-
-    families = connection_families(rows)
-    p_len, q_len = rows[:, 1] - rows[:, 0] + 1, rows[:, 3] - rows[:, 2] + 1
-    score, frames = np.minimum(p_len, q_len), p_len + q_len
-    # Per family its longest key (score, then frames); ties for it need the best path.
-    order = np.lexsort((-frames, -score, families))
-    first = np.r_[True, families[order][1:] != families[order][:-1]]
-    best = np.empty((int(families.max()) + 1, 2), dtype=np.int64)
-    best[families[order][first]] = np.stack([score, frames], axis=1)[order][first]
-    top = (score == best[families, 0]) & (frames == best[families, 1])
-    tied = top & (np.bincount(families[top], minlength=len(best)) > 1)[families]
-    mean_costs = np.zeros(len(rows))
-    for k in np.flatnonzero(tied):
-        path, cost = best_path(P, Q, rows[k], eps)
-        mean_costs[k] = cost / len(path)
-    return families, family_representatives(rows, families, mean_costs)
 
 
 def connection_rows(pair_results_df, eps: float, l: int, delta: float, run_id: str):

@@ -38,8 +38,7 @@ def compile_kernels(library: Path = SAMPLE, eps: float = 0.25, l: int = 60, delt
         Pairs of the library that passed the pre-test and were joined.
     """
     from jobs.pipeline.grid_join import cell_name, occupancy_bits, side_pairs
-    from jobs.pipeline.join_pairs import pair_families
-    from wtsj_core import join_trusted, score_and_time_scale, summarize
+    from wtsj_core import join_trusted, pair_transitions, score_and_time_scale, summarize
     from wtsj_core.blockwise import BlockBank
     from wtsj_core.grid import cell_keys, cell_side, fit_projection
     from wtsj_core.mocap import iter_library, load_features
@@ -62,7 +61,7 @@ def compile_kernels(library: Path = SAMPLE, eps: float = 0.25, l: int = 60, delt
                                    blocks=blocks)
             rows, _ = join_trusted(frames[a], frames[b], summaries[a], summaries[b], eps, l, method=method)
         if len(rows):
-            pair_families(frames[a], frames[b], rows, eps)
+            pair_transitions(frames[a], frames[b], rows, eps)
             score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
         joined += blocks is not None
     return joined
