@@ -190,18 +190,26 @@ _FLOOR_WORK: dict = {}
 
 def _floor_share(share: int) -> float:
     # In a forked process: time the core on every ``cores``-th connectable pair; returns seconds.
+    # Per sequence, outside the clock as in a join task: float64 frames, summary, float32 copy.
     from wtsj_core import join_trusted, summarize
+    from wtsj_core.screened_distance import frames32
+    from wtsj_core.validation import check_sequence
 
     work = _FLOOR_WORK
-    features, pairs, (eps, l, delta), cores = work["features"], work["pairs"], work["params"], work["cores"]
+    pairs, (eps, l, delta), cores = work["pairs"], work["params"], work["cores"]
     mine = pairs[share::cores]
-    if mine:  # compile outside the clock
-        a, b = mine[0]
-        join_trusted(features[a], features[b], summarize(features[a], delta), summarize(features[b], delta), eps, l)
-    summaries = {s: summarize(features[s], delta) for pair in mine for s in pair}
+    frames = {s: check_sequence(work["features"][s], s) for pair in mine for s in pair}
+    prepared = {s: (P, summarize(P, delta), frames32(P)) for s, P in frames.items()}
+
+    def join(a, b):
+        (P, sP, P32), (Q, sQ, Q32) = prepared[a], prepared[b]
+        join_trusted(P, Q, sP, sQ, eps, l, frames32=(P32, Q32))
+
+    if mine:
+        join(*mine[0])  # compile outside the clock
     start = time.perf_counter()
     for a, b in mine:
-        join_trusted(features[a], features[b], summaries[a], summaries[b], eps, l)
+        join(a, b)
     return time.perf_counter() - start
 
 

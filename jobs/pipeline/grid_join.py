@@ -219,7 +219,7 @@ def tile_candidates(batches, groups: int, only_new: bool, chunk: int = CHUNK_PAI
     batches : iterable of pandas.DataFrame
         The task's rows of :func:`jobs.pipeline.tiles.tile_sequences` over
         :data:`SEQUENCE_CELLS` rows (``seq_id``, ``cells``, ``grp``, ``tile``, and ``is_new``
-        when ``only_new``), in batches as ``mapInPandas`` hands them over.
+        when ``only_new``), in batches (pandas frames of the Arrow batches the task receives).
     groups : int
         Sequence groups g per side.
     only_new : bool

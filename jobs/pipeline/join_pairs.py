@@ -1,4 +1,4 @@
-"""Stage 4: the block-level filter and the block-wise l-epsilon-join of each candidate pair, in a pandas UDF.
+"""Stage 4: the block-level filter and the block-wise l-epsilon-join of each candidate pair (``mapInArrow``).
 
 One task per tile of the all-pairs square (:mod:`jobs.pipeline.tiles`): it receives the cell rows
 of two sequence groups, enumerates their grid candidates itself
@@ -10,14 +10,15 @@ per chunk (:meth:`wtsj_core.blockwise.BlockBank.candidates`, on block references
 that pass are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from the block matrix
 and regions the pre-test kept. One result row per pair that passed says whether the frame-level
 filter left anything to refine and holds its connections; one more row per task counts its grid
-candidates.
+candidates. The rows go back to Spark as Arrow batches built column by column (the sequence ids by
+position, then one ``take``), not through pandas.
 """
 from __future__ import annotations
 
 from collections.abc import Iterator
 
 import numpy as np
-import pandas as pd
+import pyarrow as pa
 
 from wtsj_core import pair_transitions, score_and_time_scale
 
@@ -79,16 +80,18 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
 
     runs = sorted(runs)
 
-    def join_tile(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
-        rows, chunks = tile_candidates(batches, groups, only_new)
+    def join_tile(batches: Iterator) -> Iterator:
+        rows, chunks = tile_candidates((batch.to_pandas() for batch in batches), groups, only_new)
         if rows.empty:
             return
         chunks = list(chunks)  # bounded by a tile's pairs; tells which features the task needs
         grid_pairs = sum(len(found) for found in chunks)
         results = _PairResults()
+        names, name_versions = np.zeros(0, dtype=object), np.zeros(0, dtype=np.int32)
         if grid_pairs:
             ids = rows.seq_id.to_numpy(dtype=object)
             needed = np.unique(np.concatenate(chunks).ravel())
+            names = ids[needed]
             versions = {str(ids[k]): int(rows.version.iloc[k]) for k in needed}
             features = _features_of(out, versions, versions, runs)
             position = np.full(len(rows), -1, dtype=np.int64)
@@ -96,6 +99,7 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
             # Checked once per task: float64 frames and their summary, shared by all its pairs.
             prepared = [(P, summarize(P, delta), frames32(P))
                         for P in (check_sequence(features[ids[k]], ids[k]) for k in needed)]
+            name_versions = np.array([versions[str(name)] for name in names], dtype=np.int32)
             bank = BlockBank([summary for _, summary, _ in prepared])
             for found in chunks:
                 a, b = position[found[:, 0]], position[found[:, 1]]
@@ -105,24 +109,26 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
                     (P, sP, P32), (Q, sQ, Q32) = prepared[x], prepared[y]
                     found_rows, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method, blocks=blocks,
                                                      frames32=(P32, Q32))
-                    sa, sb = ids[needed[x]], ids[needed[y]]
-                    results.add(sa, versions[sa], sb, versions[sb], stats.regions > 0, P, Q, found_rows, eps)
+                    results.add(x, y, stats.regions > 0, P, Q, found_rows, eps)
         if results.pairs:
-            yield results.frame()
+            yield from results.batches(names, name_versions)
         yield _tile_row(grid_pairs)
 
-    return tile_sequences(cells_df, groups).mapInPandas(join_tile, PAIR_RESULTS)
+    return tile_sequences(cells_df, groups).mapInArrow(join_tile, PAIR_RESULTS)
 
 
-def _tile_row(grid_pairs: int) -> pd.DataFrame:
+_ARROW_TYPES = {"string": pa.string(), "int": pa.int32(), "long": pa.int64(), "boolean": pa.bool_(),
+                "double": pa.float64()}
+_ARROW_SCHEMA = pa.schema([(name, _ARROW_TYPES[kind]) for name, kind in (c.split() for c in PAIR_RESULTS.split(", "))])
+_BATCH_ROWS = 1 << 16  # rows per Arrow batch handed to Spark
+
+
+def _tile_row(grid_pairs: int) -> pa.RecordBatch:
     # The task's count of grid candidates, on a row with no pair.
-    none = pd.array([None], dtype="Int32")
-    row = {name: none for name in ("ver_a", "ver_b", "a_start", "a_end", "b_start", "b_end", "score", "family")}
-    return pd.DataFrame({
-        "seq_a": [None], "seq_b": [None], **row, "pair_row": [False], "refined": [False],
-        "time_scale": pd.array([None], dtype="Float64"), "representative": pd.array([None], dtype="boolean"),
-        "grid_pairs": [int(grid_pairs)],
-    })[[c.split()[0] for c in PAIR_RESULTS.split(", ")]]
+    columns = {field.name: pa.nulls(1, field.type) for field in _ARROW_SCHEMA}
+    columns |= {"pair_row": pa.array([False]), "refined": pa.array([False]),
+                "grid_pairs": pa.array([int(grid_pairs)], pa.int64())}
+    return pa.RecordBatch.from_arrays([columns[field.name] for field in _ARROW_SCHEMA], schema=_ARROW_SCHEMA)
 
 
 class _PairResults:
@@ -130,13 +136,14 @@ class _PairResults:
 
     def __init__(self):
         self.pairs = 0
-        self._keys: list[tuple] = []  # (seq_a, ver_a, seq_b, ver_b, refined, rows of the pair)
+        self._keys: list[tuple] = []  # (a, b, refined, rows of the pair, found any)
         self._rows: list[np.ndarray] = []
         self._extra: list[np.ndarray] = []  # score, family, representative as int64 columns
         self._scales: list[np.ndarray] = []
 
-    def add(self, a, ver_a, b, ver_b, refined: bool, P, Q, rows: np.ndarray, eps: float) -> None:
-        """Add one pair that passed the pre-test, with its maximal connections (possibly none)."""
+    def add(self, a: int, b: int, refined: bool, P, Q, rows: np.ndarray, eps: float) -> None:
+        """Add one pair (positions ``a``, ``b`` in the task's names) that passed the pre-test, with
+        its maximal connections (possibly none)."""
         self.pairs += 1
         if len(rows):
             families, representative = pair_transitions(P, Q, rows, eps)
@@ -144,14 +151,17 @@ class _PairResults:
             self._rows.append(rows)
             self._extra.append(np.stack([score, families, representative], axis=1).astype(np.int64))
             self._scales.append(np.asarray(time_scale, dtype=np.float64))
-        self._keys.append((a, ver_a, b, ver_b, refined, max(1, len(rows)), len(rows) > 0))
+        self._keys.append((a, b, refined, max(1, len(rows)), len(rows) > 0))
 
-    def frame(self) -> pd.DataFrame:
-        """All rows added so far, one per connection and one per pair without any."""
-        keys = self._keys
-        counts = np.array([k[5] for k in keys], dtype=np.int64)
-        found = np.repeat(np.array([k[6] for k in keys], dtype=bool), counts)
-        pair_row = np.zeros(int(counts.sum()), dtype=bool)
+    def batches(self, names: np.ndarray, versions: np.ndarray) -> list[pa.RecordBatch]:
+        """All rows added so far as Arrow batches: one row per connection, one per pair without any.
+
+        ``names`` and ``versions`` give each task position's sequence id and version.
+        """
+        keys = np.array(self._keys, dtype=np.int64).reshape(-1, 5)
+        counts = keys[:, 3]
+        found = np.repeat(keys[:, 4].astype(bool), counts)
+        pair_row = np.zeros(len(found), dtype=bool)
         pair_row[np.cumsum(counts) - counts] = True
         rows = np.zeros((len(found), 4), dtype=np.int64)
         extra = np.zeros((len(found), 3), dtype=np.int64)
@@ -161,25 +171,23 @@ class _PairResults:
             extra[found] = np.concatenate(self._extra)
             scales[found] = np.concatenate(self._scales)
         missing = ~found
-
-        def nullable(values, dtype):
-            return pd.arrays.IntegerArray(values.astype(dtype), missing) if dtype != bool else \
-                pd.arrays.BooleanArray(values.astype(bool), missing)
-
-        return pd.DataFrame({
-            "seq_a": np.repeat(np.array([k[0] for k in keys], dtype=object), counts),
-            "ver_a": np.repeat(np.array([k[1] for k in keys], dtype=np.int32), counts),
-            "seq_b": np.repeat(np.array([k[2] for k in keys], dtype=object), counts),
-            "ver_b": np.repeat(np.array([k[3] for k in keys], dtype=np.int32), counts),
-            "pair_row": pair_row,
-            "refined": np.repeat(np.array([k[4] for k in keys], dtype=bool), counts),
-            **{name: nullable(rows[:, c], np.int32) for c, name in enumerate(_CONNECTION_COLUMNS[:4])},
-            "score": nullable(extra[:, 0], np.int32),
-            "time_scale": pd.arrays.FloatingArray(scales, missing),
-            "family": nullable(extra[:, 1], np.int32),
-            "representative": nullable(extra[:, 2], bool),
-            "grid_pairs": pd.array([None] * len(found), dtype="Int64"),
-        })
+        a, b = np.repeat(keys[:, 0], counts), np.repeat(keys[:, 1], counts)
+        # Ids by position, then one take: much cheaper than converting a Python string per row.
+        id_array = pa.array(names, type=pa.string())
+        columns = {
+            "seq_a": id_array.take(pa.array(a)), "ver_a": pa.array(versions[a]),
+            "seq_b": id_array.take(pa.array(b)), "ver_b": pa.array(versions[b]),
+            "pair_row": pa.array(pair_row), "refined": pa.array(np.repeat(keys[:, 2].astype(bool), counts)),
+            **{name: pa.array(rows[:, c].astype(np.int32), mask=missing)
+               for c, name in enumerate(_CONNECTION_COLUMNS[:4])},
+            "score": pa.array(extra[:, 0].astype(np.int32), mask=missing),
+            "time_scale": pa.array(scales, mask=missing),
+            "family": pa.array(extra[:, 1].astype(np.int32), mask=missing),
+            "representative": pa.array(extra[:, 2].astype(bool), mask=missing),
+            "grid_pairs": pa.nulls(len(found), pa.int64()),
+        }
+        batch = pa.RecordBatch.from_arrays([columns[field.name] for field in _ARROW_SCHEMA], schema=_ARROW_SCHEMA)
+        return [batch.slice(k, _BATCH_ROWS) for k in range(0, len(found), _BATCH_ROWS)]
 
 
 def connection_rows(pair_results_df, eps: float, l: int, delta: float, run_id: str):
