@@ -126,6 +126,33 @@ def test_a_new_delta_summarizes_stored_versions_from_the_table_and_new_files_whi
         assert list(zip(group.start, group.end, group.ref_index)) == expected
 
 
+def test_a_file_rewritten_during_the_run_is_joined_as_the_run_stored_it(spark, tmp_path):
+    # The run parses each file once: a file rewritten after ingest changes neither its blocks nor
+    # the grid nor the join of this run (all follow the stored features); the next run takes it anew.
+    from jobs.results import read_features
+
+    lib = write_walk_library(tmp_path / "lib", 5, seed=4)
+    victim = sorted(lib.glob("*.npy"))[2]
+    before = np.load(victim)
+
+    def rewrite(point):
+        if point == "after-ingest":
+            np.save(victim, np.ascontiguousarray(before[::-1]) * np.float32(0.5))
+
+    out = tmp_path / "out"
+    first = run_all_pairs(spark, job_config(lib, out), checkpoint=rewrite, log=lambda line: None)
+    assert first.status == "done"
+    stored = read_features(out)
+    np.testing.assert_array_equal(stored[victim.stem], before)
+    assert set(job_connections(spark, out)) == expected_connections(stored, 0.25, 60)
+    blocks = read_table(out, "blocks").sort_values("block_idx")
+    mine = blocks[blocks.seq_id == victim.stem]
+    assert list(zip(mine.start, mine.end, mine.ref_index)) == naive_summarize(before, 0.1)
+    second = run_all_pairs(spark, job_config(lib, out), log=lambda line: None)
+    assert second.status == "done" and second.sequences_new >= 1
+    assert set(job_connections(spark, out)) == expected_connections(library_features(lib), 0.25, 60)
+
+
 def test_malformed_files_become_error_rows_and_the_job_goes_on(spark, tmp_path):
     lib = tmp_path / "lib" / "subjects" / "02"
     lib.mkdir(parents=True)

@@ -57,7 +57,7 @@ class _Library:
     new_ids: list  # ok sequences not joined at their current version under the run's parameters
     frames: dict  # seq_id -> frames
     valid_runs: set = field(default_factory=set)  # runs whose rows count for this run
-    ingested: object = None  # this run's cached ingest output, with the blocks it made (or None)
+    ingested: object = None  # this run's checkpointed ingest output, with the blocks it made (or None)
     ingested_ok: set = field(default_factory=set)  # the ok sequences in it
 
 
@@ -322,17 +322,18 @@ def _ingest_step(run: _Run, done, current, marks, to_ingest, removed) -> _Librar
     from .ingest import ingest, removed_row
 
     frames, ingested = [], None
-    if to_ingest:
-        # Summarized in the same pass (the features are at hand) and cached: the summarize
-        # step appends those blocks without reading the features back.
-        files = run.spark.createDataFrame(to_ingest, "seq_id string, version int, subject string, source string")
-        ingested = run.cache.persist(ingest(files, run.run_id, run.config.ingest, delta=run.config.join.delta))
-        frames.append(ingested.select(*column_names(SEQUENCES)))
     if removed:
         gone = [removed_row(s, v, src, run.run_id) for s, v, src in removed]
         frames.append(run.spark.createDataFrame(gone, SEQUENCES))
     with run.stage("ingest") as stage:
         stage.rows_in = len(to_ingest) + len(removed)
+        if to_ingest:
+            # Parsed and summarized once (the blocks while the features are at hand), and kept as a
+            # local checkpoint: the sequences, the blocks and the grid all read that one parse, and
+            # a lost partition fails the run instead of parsing a file again (it may have changed).
+            files = run.spark.createDataFrame(to_ingest, "seq_id string, version int, subject string, source string")
+            ingested = ingest(files, run.run_id, run.config.ingest, delta=run.config.join.delta).localCheckpoint()
+            frames.insert(0, ingested.select(*column_names(SEQUENCES)))
         if frames:
             stage.rows_out = run.append(frames[0] if len(frames) == 1 else frames[0].unionByName(frames[1]),
                                         "sequences")
@@ -397,7 +398,7 @@ def _summarize_step(run: _Run, library: _Library):
             blocks = parts[0] if len(parts) == 1 else parts[0].unionByName(parts[1])
             stage.rows_out = run.append(blocks, "blocks")
             if set(library.versions) <= set(made):
-                # Every current block is one this run made: the grid reads them from the cache.
+                # Every current block is one this run made: the grid reads them from the checkpoint.
                 return blocks_of_ingested(library.ingested, delta, run.run_id, made)
     return current_blocks()
 
@@ -423,8 +424,6 @@ def _grid_step(run: _Run, library: _Library, blocks):
         cells = run.cache.persist(cells)
         stage.rows_in = len(library.versions)
         stage.rows_out = cells.count()
-    if library.ingested is not None:
-        library.ingested.unpersist()  # its features are in the table, its blocks in the cells
     return projection, cells
 
 
