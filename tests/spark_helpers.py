@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import itertools
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -127,6 +128,28 @@ def write_walk_library(folder: Path, n: int, seed: int = 0, length=(300, 600)) -
     for k, seq in enumerate(seqs):
         np.save(folder / f"walk_{k:02d}.npy", seq.astype(np.float32))
     return folder
+
+
+def growing_library(folder: Path, n: int, seed: int, first: int):
+    """A walk library of ``n`` files and a copy that holds its first ``first`` of them.
+
+    Returns
+    -------
+    tuple
+        ``(full, grow, add_rest)``: both folders, and a function that copies the other files in.
+    """
+    full = write_walk_library(folder / "lib", n, seed=seed)
+    grow = folder / "grow"
+    grow.mkdir()
+    files = sorted(full.glob("*.npy"))
+    for f in files[:first]:
+        shutil.copy(f, grow / f.name)
+
+    def add_rest() -> None:
+        for f in files[first:]:
+            shutil.copy(f, grow / f.name)
+
+    return full, grow, add_rest
 
 
 def delta_versions(out) -> dict[str, int]:

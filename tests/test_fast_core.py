@@ -565,6 +565,16 @@ def near_threshold_sequences(draw, max_base=6):
     return np.array(P, dtype=np.float64), np.array(Q, dtype=np.float64), float(eps)
 
 
+def block_masks_and_regions(sP, sQ, eps, rng):
+    """Block matrices (all ones, the real one, a random one) and regions (the whole, a random one)."""
+    ones = np.ones((sP.n_blocks, sQ.n_blocks), dtype=np.uint8)
+    masks = [ones, block_matching_matrix(sP, sQ, eps), (rng.random(ones.shape) < 0.6).astype(np.uint8)]
+    a0, b0 = int(rng.integers(0, sP.n_blocks)), int(rng.integers(0, sQ.n_blocks))
+    regions = [(0, sP.n_blocks - 1, 0, sQ.n_blocks - 1),
+               (a0, int(rng.integers(a0, sP.n_blocks)), b0, int(rng.integers(b0, sQ.n_blocks)))]
+    return masks, regions
+
+
 def restricted(M, sP, sQ, B, region):
     """naive matrix of a block region, with zeros outside its matching block pairs."""
     a0, a1, b0, b1 = region
@@ -591,12 +601,7 @@ def test_screened_region_matrix_equals_plain_and_naive(PQ, delta_rel, seed):
         np.testing.assert_array_equal(np.array(got, dtype=bool), M)
     scale = max(np.abs(P).max(), np.abs(Q).max(), 1e-300)
     sP, sQ = summarize(P, delta_rel * scale), summarize(Q, delta_rel * scale)
-    rng = np.random.default_rng(seed)
-    ones = np.ones((sP.n_blocks, sQ.n_blocks), dtype=np.uint8)
-    masks = [ones, block_matching_matrix(sP, sQ, eps), (rng.random(ones.shape) < 0.6).astype(np.uint8)]
-    a0, b0 = int(rng.integers(0, sP.n_blocks)), int(rng.integers(0, sQ.n_blocks))
-    regions = [(0, sP.n_blocks - 1, 0, sQ.n_blocks - 1),
-               (a0, int(rng.integers(a0, sP.n_blocks)), b0, int(rng.integers(b0, sQ.n_blocks)))]
+    masks, regions = block_masks_and_regions(sP, sQ, eps, np.random.default_rng(seed))
     for B in masks:
         for region in regions:
             expected = restricted(M, sP, sQ, B, region)

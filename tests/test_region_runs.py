@@ -6,14 +6,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from wtsj_core import summarize
-from wtsj_core.blockwise import block_matching_matrix
 from wtsj_core.filtering import candidate_regions
 from wtsj_core.region_runs import region_may_connect
 from wtsj_core.screened_distance import screen_pair
 
 from .matrices import random_matrices, structured_matrices
 from .naive import naive_longest_run, naive_matching_matrix
-from .test_fast_core import near_threshold_sequences, restricted
+from .test_fast_core import block_masks_and_regions, near_threshold_sequences, restricted
 
 
 def realizing(M):
@@ -48,12 +47,7 @@ def check_every_region(P, Q, eps, delta, l, seed):
     screen = screen_pair(P, Q, eps, sP.delta, sQ.delta) if seed % 2 else screen_pair(P, Q, eps)
     if screen is None:
         return M
-    rng = np.random.default_rng(seed)
-    ones = np.ones((sP.n_blocks, sQ.n_blocks), dtype=np.uint8)
-    masks = [ones, block_matching_matrix(sP, sQ, eps), (rng.random(ones.shape) < 0.6).astype(np.uint8)]
-    a0, b0 = int(rng.integers(0, sP.n_blocks)), int(rng.integers(0, sQ.n_blocks))
-    regions = [(0, sP.n_blocks - 1, 0, sQ.n_blocks - 1),
-               (a0, int(rng.integers(a0, sP.n_blocks)), b0, int(rng.integers(b0, sQ.n_blocks)))]
+    masks, regions = block_masks_and_regions(sP, sQ, eps, np.random.default_rng(seed))
     for B in masks:
         BT = np.ascontiguousarray(B.T)
         for region in regions:

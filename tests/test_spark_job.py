@@ -11,7 +11,7 @@ from jobs.results import read_table
 from .mocap_helpers import SAMPLE
 from .naive import naive_summarize
 from .spark_helpers import (
-    delta_versions, expected_connections, job_config, job_connections, library_features,
+    delta_versions, expected_connections, growing_library, job_config, job_connections, library_features,
     write_walk_library,
 )
 
@@ -63,16 +63,10 @@ def test_job_families_and_representatives_equal_the_references_per_pair(cmu_dir,
 
 
 def test_synthetic_library_incremental_equals_full_recompute(spark, tmp_path):
-    full_lib = write_walk_library(tmp_path / "lib", 7, seed=1)
-    grow_lib = tmp_path / "grow"
-    grow_lib.mkdir()
-    files = sorted(full_lib.glob("*.npy"))
-    for f in files[:4]:
-        shutil.copy(f, grow_lib / f.name)
+    full_lib, grow_lib, add_rest = growing_library(tmp_path, 7, seed=1, first=4)
     out = tmp_path / "inc"
     first = run_all_pairs(spark, job_config(grow_lib, out))
-    for f in files[4:]:
-        shutil.copy(f, grow_lib / f.name)
+    add_rest()
     second = run_all_pairs(spark, job_config(grow_lib, out))
     assert (first.sequences_new, second.sequences_new) == (4, 3)
     assert second.pairs_considered == 21 - 6
@@ -104,16 +98,10 @@ def test_other_parameters_are_kept_apart(spark, tmp_path):
 def test_a_new_delta_summarizes_stored_versions_from_the_table_and_new_files_while_ingesting(spark, tmp_path):
     # Under delta 0.2 the four stored versions have no blocks yet (made from the sequences table)
     # while the two new files get theirs from ingest: both kinds equal Alg. 5, and the answer the core's.
-    full_lib = write_walk_library(tmp_path / "lib", 6, seed=3)
-    lib = tmp_path / "grow"
-    lib.mkdir()
-    files = sorted(full_lib.glob("*.npy"))
-    for f in files[:4]:
-        shutil.copy(f, lib / f.name)
+    full_lib, lib, add_rest = growing_library(tmp_path, 6, seed=3, first=4)
     out = tmp_path / "out"
     run_all_pairs(spark, job_config(lib, out))
-    for f in files[4:]:
-        shutil.copy(f, lib / f.name)
+    add_rest()
     second = run_all_pairs(spark, job_config(lib, out, delta=0.2))
     assert second.status == "done" and second.sequences_new == 6
     feats = library_features(full_lib)

@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from wtsj_core import Summary, summarize
-from wtsj_core.summary import _max_block_distance2, check_summary
+from wtsj_core.summary import max_block_squared_distance, check_summary
 
 from .naive import naive_squared_distance, naive_summarize
 from .smooth import random_walk
@@ -97,7 +97,7 @@ def test_stored_blocks_are_checked_with_the_summing_order_of_summarize(P, delta)
     s = summarize(P, delta)
     worst = max(naive_squared_distance(P, P, i, s.ref_index[k])
                 for k in range(s.n_blocks) for i in range(s.start[k], s.end[k] + 1))
-    assert _max_block_distance2(P, s.start, s.end, s.ref_index) == worst
+    assert max_block_squared_distance(P, s.start, s.end, s.ref_index) == worst
     tight = Summary(s.start, s.end, s.ref_index, s.refs, float(np.sqrt(worst)) if worst > 0 else 1e-300, s.n_frames)
     if tight.delta * tight.delta >= worst:
         check_summary(tight, P, "P")

@@ -42,10 +42,25 @@ def _summarize(P, delta2):
     return starts[:k].copy(), ends[:k].copy(), refs[:k].copy()
 
 
-def _max_block_distance2(P, starts, ends, refs):
-    # The largest squared distance of a frame to its block's reference, summed feature by feature
-    # in float64 as _squared_distance sums it (the same additions in the same order, so the same
-    # bits). In numpy: checking stored blocks starts no compiler, which keeps an index load cheap.
+def max_block_squared_distance(P, starts, ends, refs) -> float:
+    """The largest squared distance of a frame of ``P`` to its block's reference frame.
+
+    Summed feature by feature in float64 as the matching rule sums it (the same additions in the
+    same order, so the same bits), in numpy: checking stored blocks starts no compiler, which
+    keeps an index load cheap.
+
+    Parameters
+    ----------
+    P : numpy.ndarray
+        ``(m, d)`` float64 frames.
+    starts, ends, refs : numpy.ndarray
+        Each block's first and last frame and its reference frame (blocks tiling ``P``).
+
+    Returns
+    -------
+    float
+        0.0 for an empty sequence.
+    """
     if not len(P):
         return 0.0
     squares = (P - P[np.repeat(refs, ends - starts + 1)]).T.copy()
@@ -192,6 +207,6 @@ def check_summary(summary: Summary, P: np.ndarray, name: str) -> Summary:
         raise ValueError(f"summary of {name}: blocks do not tile {name}'s {len(P)} frames")
     if summary.refs.shape != (s.size, P.shape[1]) or not np.array_equal(summary.refs, P[r]):
         raise ValueError(f"summary of {name} does not belong to {name}: reference frames differ")
-    if _max_block_distance2(P, s, e, r) > summary.delta * summary.delta:
+    if max_block_squared_distance(P, s, e, r) > summary.delta * summary.delta:
         raise ValueError(f"summary of {name}: a frame lies farther than delta from its block reference")
     return summary

@@ -91,15 +91,14 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
         if grid_pairs:
             ids = rows.seq_id.to_numpy(dtype=object)
             needed = np.unique(np.concatenate(chunks).ravel())
-            names = ids[needed]
-            versions = {str(ids[k]): int(rows.version.iloc[k]) for k in needed}
+            names, name_versions = ids[needed], rows.version.to_numpy(dtype=np.int32)[needed]
+            versions = {str(name): int(version) for name, version in zip(names, name_versions)}
             features = _features_of(out, versions, versions, runs)
             position = np.full(len(rows), -1, dtype=np.int64)
             position[needed] = np.arange(len(needed))
-            # Checked once per task: float64 frames and their summary, shared by all its pairs.
+            # Made once per task and shared by all its pairs: float64 frames, summary, float32 copy.
             prepared = [(P, summarize(P, delta), frames32(P))
-                        for P in (check_sequence(features[ids[k]], ids[k]) for k in needed)]
-            name_versions = np.array([versions[str(name)] for name in names], dtype=np.int32)
+                        for P in (check_sequence(features[name], name) for name in names)]
             bank = BlockBank([summary for _, summary, _ in prepared])
             for found in chunks:
                 a, b = position[found[:, 0]], position[found[:, 1]]
