@@ -17,10 +17,11 @@ INSTALL_REQUIRES = [
     "pyarrow==26.0.1",
     "pandas==2.3.3",
     "deltalake==1.7.0",
+    "boto3==1.45.1",
 ]
 # Used by the tests and the README's query examples, not by the package.
 EXTRAS_REQUIRE = {"test": ["pytest==9.2.0", "hypothesis==6.173.2", "duckdb==2.0.1", "nbclient==0.11.0",
-                           "ipykernel==7.4.0", "bvhio==1.5.4", "networkx==3.6.1"]}
+                           "ipykernel==7.4.0", "bvhio==1.5.4", "networkx==3.6.1", "moto[server]==5.2.7"]}
 
 
 
@@ -45,6 +46,6 @@ setup(
     package_data={"jobs.runtime": ["log4j2.properties"]},
     install_requires=INSTALL_REQUIRES,
     extras_require=EXTRAS_REQUIRE,
-    entry_points={"console_scripts": ["wtsj=jobs.cli:main"]},
+    entry_points={"console_scripts": ["wtsj=jobs.cli:run"]},
     cmdclass={"build_py": BuildWithDefaultConfig},
 )

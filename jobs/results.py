@@ -25,7 +25,8 @@ import pandas as pd
 
 from jobs.results_folder.folder_format import FolderFormatError, check_folder
 from jobs.results_folder.runs_log import current_versions, done_run_ids
-from jobs.runtime.storage import local_folder, table_location
+from jobs.runtime import s3
+from jobs.runtime.storage import (bucket_and_key, current_settings, delta_location, is_object_store, parse_folder)
 from jobs.results_folder.schemas import RUN_ABORTED, RUN_DONE, STATUS_OK, STATUS_REMOVED
 from wtsj_core import score_and_time_scale
 
@@ -156,10 +157,10 @@ def delta_table(out, name: str):
     """
     from deltalake import DeltaTable
 
-    path = table_location(out, name)
     if not has_table(out, name):
         raise QueryError(f"{out} has no {name} table yet: no run has written it (run `wtsj all-pairs`)")
-    return DeltaTable(str(path))
+    uri, options = delta_location(out, name)
+    return DeltaTable(uri, storage_options=options)
 
 
 def has_table(out, name: str) -> bool:
@@ -168,7 +169,11 @@ def has_table(out, name: str) -> bool:
     A folder whose first append was killed holds data files, perhaps an empty ``_delta_log``, and
     no commit: no table yet.
     """
-    log = Path(table_location(out, name)) / "_delta_log"
+    if is_object_store(out):
+        bucket, key = bucket_and_key(out, name, "_delta_log")
+        listed = s3.list_objects(current_settings(), bucket, key + "/", limit=100)
+        return any(item.key.endswith((".json", "_last_checkpoint")) for item in listed)
+    log = parse_folder(out) / name / "_delta_log"
     return log.is_dir() and any(log.glob("*.json"))
 
 
@@ -226,8 +231,8 @@ def read_table(out, name: str, columns=None, filters=None) -> pd.DataFrame:
     return read_arrow(out, name, columns, filters).to_pandas()
 
 
-def check_results_folder(out) -> Path:
-    """Return ``out`` as a Path if it holds a ``runs`` table; raise :class:`QueryError` if not.
+def check_results_folder(out) -> Path | str:
+    """Return ``out`` (a Path, or an S3 URI) if it holds a ``runs`` table; raise :class:`QueryError` if not.
 
     Parameters
     ----------
@@ -236,9 +241,17 @@ def check_results_folder(out) -> Path:
 
     Returns
     -------
-    pathlib.Path
+    pathlib.Path or str
     """
-    out = local_folder(out)
+    out = parse_folder(out)
+    if is_object_store(out):
+        try:
+            check_folder(out)
+        except (FolderFormatError, s3.StoreError) as exc:
+            raise QueryError(str(exc)) from None
+        if not has_table(out, "runs"):
+            raise QueryError(f"{out} holds no run yet: run `wtsj all-pairs --out {out}` first")
+        return out
     if not out.is_dir():
         raise QueryError(f"results folder not found: {out} (run `wtsj all-pairs --out {out}` first)")
     try:

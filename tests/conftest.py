@@ -17,8 +17,8 @@ settings.register_profile(
 )
 settings.load_profile("ci" if os.environ.get("CI") else "default")
 
-# Fixtures that start Spark (directly, or through a job run or the in-process CLI).
-_SPARK_FIXTURES = {"spark", "sample_results", "sample_expected", "cli"}
+# Fixtures that start Spark (directly, or through a job run or the in-process CLI) or a server.
+_SPARK_FIXTURES = {"spark", "sample_results", "sample_expected", "cli", "s3_server"}
 
 
 def pytest_collection_modifyitems(config, items):
@@ -104,6 +104,15 @@ def cli(capsys):
         return code, captured.out, captured.err
 
     return run
+
+
+@pytest.fixture(scope="session")
+def s3_server():
+    """A real S3 server (moto, its own process on 127.0.0.1, a free port), stopped after the session."""
+    from .s3_server import s3_server as start
+
+    with start() as server:
+        yield server
 
 
 @pytest.fixture(scope="session")

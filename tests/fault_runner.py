@@ -17,9 +17,11 @@ import threading
 import time
 from pathlib import Path
 
+from jobs.cli.all_pairs import session_conf
 from jobs.runtime.config import load_config
 from jobs.pipeline.run import APPENDS, CHECKPOINTS, run_all_pairs
 from jobs.runtime.session import build_session
+from jobs.runtime.storage import folder_argument, is_object_store, use_settings
 
 _PAUSE_LIMIT = 600.0  # seconds; the test kills the process long before this
 DURING = tuple(f"during-append:{table}" for table in APPENDS)
@@ -43,13 +45,17 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tests.fault_runner")
     parser.add_argument("--point", required=True, choices=CHECKPOINTS + DURING)
     parser.add_argument("--marker", type=Path, required=True)
-    parser.add_argument("--library", type=Path, required=True)
-    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--library", type=folder_argument, required=True)
+    parser.add_argument("--out", type=folder_argument, required=True)
+    parser.add_argument("--config", type=Path, help="for the [storage] section of a run on S3")
     parser.add_argument("--partitions", type=int, default=3)
     args = parser.parse_args(argv)
-    config = load_config(None, library=args.library, out=args.out, partitions=args.partitions)
-    spark = build_session("local[1]", conf={"spark.sql.shuffle.partitions": args.partitions,
-                                            "spark.default.parallelism": args.partitions})
+    config = load_config(args.config, library=args.library, out=args.out, partitions=args.partitions)
+    use_settings(config.storage)
+    object_store = is_object_store(config.out) or is_object_store(config.library)
+    spark = build_session("local[1]", conf={**session_conf(config), "spark.sql.shuffle.partitions": args.partitions,
+                                            "spark.default.parallelism": args.partitions},
+                          object_store=object_store)
     during = args.point.startswith("during-append:")
     table = args.point.split(":", 1)[1] if during else None
 

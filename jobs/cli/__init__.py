@@ -119,9 +119,62 @@ def main(argv: list[str] | None = None) -> int:
         return reader_gone()
 
 
+def run() -> None:
+    """The ``wtsj`` program: :func:`main`, then end the process with its status, whatever the exit does.
+
+    Native libraries (delta-rs, Arrow, the JVM's gateway) now and then abort at interpreter exit
+    ("terminate called without an active exception"), which would turn an answered command into
+    status 134. So once the output is flushed and Spark is stopped, the process ends at once with
+    the status :func:`main` returned.
+
+    Returns
+    -------
+    None
+        Does not return.
+    """
+    import os
+
+    try:
+        code = main()
+    except SystemExit as exc:  # argparse's usage errors and --help
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else EXIT_FAILED)
+        if exc.code is not None and not isinstance(exc.code, int):
+            print(exc.code, file=sys.stderr)
+    except KeyboardInterrupt:
+        code = 130
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    _stop_spark()
+    os._exit(code)
+
+
+def _stop_spark() -> None:
+    # Only if this command started Spark (pyspark is imported then): its shutdown would have run at exit.
+    if "pyspark" not in sys.modules:
+        return
+    from pyspark.sql import SparkSession
+
+    session = SparkSession.getActiveSession()
+    if session is not None:
+        try:
+            session.stop()
+        except Exception:  # noqa: BLE001  (the status is decided already)
+            pass
+
+
 def _dispatch(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     if args.command in ("query", "plot", "runs", "graph", "splice"):
+        try:
+            from jobs.runtime.storage import use_settings
+
+            use_settings(load_config(args.config).storage)  # where an s3a:// folder's S3 API answers
+        except ConfigError as exc:
+            print(f"wtsj: {exc}", file=sys.stderr)
+            return EXIT_FAILED
         return args.handler(args)
     if args.command in ("all-pairs", "demo"):
         from jobs.cli.all_pairs import run_from_args

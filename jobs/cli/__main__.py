@@ -1,6 +1,4 @@
 """``python -m jobs.cli``: the ``wtsj`` command."""
-import sys
+from jobs.cli import run
 
-from jobs.cli import main
-
-sys.exit(main())
+run()

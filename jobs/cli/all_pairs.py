@@ -30,9 +30,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = (f"exit status: {EXIT_OK} done (or nothing new), {EXIT_FAILED} failed (one line on stderr "
                      f"says why), 2 wrong options, {EXIT_BUSY} another run holds the results folder (try later)")
     parser.add_argument("--library", type=folder_argument,
-                        help="mocap library folder, a path or file:// URI (config paths.library)")
+                        help="mocap library folder: a path, file:// or s3a://bucket/prefix URI (config paths.library)")
     parser.add_argument("--out", type=folder_argument,
-                        help="results folder, a path or file:// URI (config paths.out)")
+                        help="results folder: a path, file:// or s3a://bucket/prefix URI (config paths.out)")
     parser.add_argument("--config", type=Path, help="TOML config (default: conf/default.toml)")
     parser.add_argument("--master", help="Spark master URL (config spark.master; ignored under spark-submit)")
     parser.add_argument("--eps", type=float, help="matching threshold (config join.eps)")
@@ -86,23 +86,26 @@ def run_from_args(args, show_connections: bool = False) -> int:
     from jobs.results_folder.folder_format import FolderFormatError
     from jobs.results_folder.lease import LeaseBusy, read_holder
     from jobs.runtime.session import EnvironmentProblem, build_session
+    from jobs.runtime.storage import absolute, is_object_store, use_settings
 
     try:
         config = load_config(
             args.config, eps=args.eps, l=args.l, min_seconds=args.min_seconds, delta=args.delta,
-            method=args.method, library=args.library.resolve() if args.library else None,
-            out=args.out.resolve() if args.out else None,
+            method=args.method, library=absolute(args.library) if args.library else None,
+            out=absolute(args.out) if args.out else None,
             master=args.master, partitions=args.partitions, wait=args.wait, frame_rate=args.frame_rate,
             up=args.up, joints=read_joint_map(args.joint_map) if args.joint_map else None,
         )
-        if not Path(config.library).is_dir():
+        use_settings(config.storage)
+        if not is_object_store(config.library) and not Path(config.library).is_dir():
             raise ConfigError(f"library folder not found: {config.library}")
         holder = read_holder(config.out, config.runs.lease_timeout) if config.runs.wait == 0 else None
         if holder is not None and not holder.dead:  # busy: no Spark start needed
             raise LeaseBusy(f"{config.out} is busy: {holder.describe()} holds its lease")
         under_submit = "PYSPARK_GATEWAY_PORT" in os.environ and not args.master
         ui = config.spark.ui == "on" or (config.spark.ui == "auto" and sys.stderr.isatty())
-        spark = build_session(None if under_submit else config.spark.master, conf=config.spark.conf, ui=ui)
+        spark = build_session(None if under_submit else config.spark.master, conf=session_conf(config), ui=ui,
+                              object_store=is_object_store(config.out) or is_object_store(config.library))
         if ui and spark.sparkContext.uiWebUrl:
             print(f"Spark UI: {spark.sparkContext.uiWebUrl}")
         from jobs.runtime.shipping import ship_project
@@ -135,6 +138,25 @@ def run_from_args(args, show_connections: bool = False) -> int:
     if show_connections and summary.status in ("done", "nothing new"):
         print_connections(config)
     return EXIT_OK
+
+
+def session_conf(config: Config) -> dict:
+    """The Spark settings of a run: ``config.spark.conf``, plus the S3A connector's when a folder is on S3.
+
+    Parameters
+    ----------
+    config : Config
+
+    Returns
+    -------
+    dict
+        The configured settings win over the connector's defaults.
+    """
+    from jobs.runtime.storage import is_object_store, spark_settings
+
+    if not (is_object_store(config.out) or is_object_store(config.library)):
+        return dict(config.spark.conf)
+    return {**spark_settings(config.storage), **config.spark.conf}
 
 
 def _busy(exc) -> int:

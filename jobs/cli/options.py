@@ -20,10 +20,27 @@ def add_results_options(parser: argparse.ArgumentParser) -> None:
     None
     """
     parser.add_argument("--out", type=folder_argument, metavar="DIR",
-                        help="results folder, a path or file:// URI (default: config paths.out)")
+                        help="results folder: a path, file:// or s3a://bucket/prefix URI (default: config paths.out)")
+    add_config_option(parser)
     parser.add_argument("--eps", type=float, metavar="E", help="parameter set (default: the latest finished run's)")
     parser.add_argument("-l", "--min-length", dest="l", type=int, help="parameter set")
     parser.add_argument("--delta", type=float, metavar="D", help="parameter set")
+
+
+def add_config_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--config FILE`` to a reader: its ``paths.out`` and ``[storage]`` section (S3 endpoint).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        A subcommand's parser.
+
+    Returns
+    -------
+    None
+    """
+    parser.add_argument("--config", type=Path, help="TOML config: paths.out, the [storage] section (S3 endpoint) "
+                                                    "and splice.blend_seconds (default: conf/default.toml)")
 
 
 def add_verbose_option(parser: argparse.ArgumentParser) -> None:
@@ -59,4 +76,4 @@ def default_out(args) -> Path:
         return args.out
     from jobs.runtime.config import load_config
 
-    return load_config(None).out
+    return load_config(getattr(args, "config", None)).out

@@ -8,6 +8,7 @@ import pandas as pd
 
 from jobs.cli.errors import failures, report_failure
 from jobs.cli.options import default_out
+from jobs.cli.options import add_config_option
 from jobs.runtime.storage import folder_argument
 from jobs.serving.text_table import format_table
 
@@ -28,7 +29,8 @@ def add_runs_arguments(parser: argparse.ArgumentParser) -> None:
     """
     parser.add_argument("run_id", nargs="?", metavar="RUN_ID", help="show only this run")
     parser.add_argument("--out", type=folder_argument, metavar="DIR",
-                        help="results folder (default: config paths.out)")
+                        help="results folder: a path, file:// or s3a://bucket/prefix URI (default: config paths.out)")
+    add_config_option(parser)
     parser.add_argument("--last", type=int, metavar="N", help="only the N latest runs")
     parser.add_argument("--stages", action="store_true", help="list each run's stages (seconds, rows, shuffle)")
     parser.add_argument("--format", choices=("table", "json"), default="table", help="output format")

@@ -43,7 +43,6 @@ def add_splice_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--joint-map", type=Path, metavar="FILE",
                         help="TOML of body point = \"joint name\" (default: each sequence's, as it was ingested)")
     parser.add_argument("--preview", type=Path, metavar="FILE.gif", help="also draw the seam as a stick-figure GIF")
-    parser.add_argument("--config", type=Path, help="TOML config: splice.blend_seconds, paths.out")
     parser.set_defaults(handler=run_splice)
 
 

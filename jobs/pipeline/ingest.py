@@ -8,7 +8,10 @@ import numpy as np
 import pandas as pd
 
 from jobs.runtime.config import IngestConfig
-from jobs.results_folder.file_identity import recording_files, recording_identity
+from jobs.runtime import s3
+from jobs.runtime.storage import bucket_and_key, current_settings, is_object_store, use_settings
+from jobs.results_folder.file_identity import (FileIdentity, file_stat, object_stat, recording_files,
+                                               recording_identity)
 from jobs.results_folder.schemas import SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED, column_names
 from wtsj_core.feature_file import FEATURE_SUFFIX, read_feature_file
 from wtsj_core.mocap import FEATURE_DIM
@@ -35,11 +38,73 @@ def library_files(library: str | Path) -> list[tuple[str, Path]]:
     """
     from wtsj_core.mocap import iter_library, sequence_ids
 
+    if is_object_store(library):
+        return [(seq_id, uri) for seq_id, (uri, _) in object_library(library).items()]
     library = Path(library)
     paths = [path for _, path in iter_library(library)]
     paths += [path for path in sorted(library.rglob("*" + FEATURE_SUFFIX))
               if path.is_file() and not any(part.startswith(".") for part in path.relative_to(library).parts)]
     return sorted(sequence_ids(library, paths).items())
+
+
+def library_listing(library) -> tuple[dict, dict]:
+    """The library as a run plans it: each sequence's file and that file's cheap identity.
+
+    Parameters
+    ----------
+    library : str or Path
+        Folder, or ``s3a://bucket/prefix``.
+
+    Returns
+    -------
+    (dict, dict)
+        ``seq_id -> source`` (a path, or an ``s3a://`` URI) and ``seq_id -> (size, mtime_ns)``; on
+        S3 both come from one listing (``Last-Modified`` for the mtime).
+    """
+    if is_object_store(library):
+        found = object_library(library)
+        return {s: uri for s, (uri, _) in found.items()}, {s: stat for s, (_, stat) in found.items()}
+    listed = {seq_id: str(path) for seq_id, path in library_files(library)}
+    return listed, {seq_id: file_stat(path) for seq_id, path in listed.items()}
+
+
+def object_library(library: str) -> dict[str, tuple[str, tuple[int, int]]]:
+    """List a library on S3 as :func:`library_files` lists a folder (same suffixes, ids and hidden names).
+
+    Parameters
+    ----------
+    library : str
+        ``s3a://bucket/prefix``.
+
+    Returns
+    -------
+    dict
+        ``seq_id -> (s3a:// URI, (size, mtime_ns))``, sorted by id.
+
+    Raises
+    ------
+    FileNotFoundError
+        If nothing is stored under the prefix (no such library).
+    """
+    from pathlib import PurePosixPath
+
+    from wtsj_core.mocap import MOTION_SUFFIXES, sequence_ids
+
+    bucket, prefix = bucket_and_key(library)
+    listed = s3.list_objects(current_settings(), bucket, f"{prefix}/" if prefix else "")
+    if not listed:
+        raise FileNotFoundError(f"motion library not found: nothing is stored under {library}/")
+    root = PurePosixPath("/", prefix)
+    stats, keys = {}, []
+    for item in listed:
+        path = PurePosixPath("/", item.key)
+        if any(part.startswith(".") for part in path.relative_to(root).parts):
+            continue
+        if path.suffix.lower() in MOTION_SUFFIXES or item.key.endswith(FEATURE_SUFFIX):
+            keys.append(path)
+            stats[path] = object_stat(item)
+    named = sequence_ids(root, keys)
+    return {seq_id: (f"s3a://{bucket}{path}", stats[path]) for seq_id, path in sorted(named.items())}
 
 
 def subject_of(seq_id: str) -> str:
@@ -71,20 +136,69 @@ def load_sequence(seq_id: str, version: int, subject: str, source: str, run_id: 
         the other files of the recording (an AMC file's ASF), and ``ingest_key`` the settings:
         the next run re-ingests the recording when any of them changes.
     """
+    if is_object_store(source):
+        return _load_object_sequence(seq_id, version, subject, source, run_id, settings)
+    files = recording_files(source)
+    return _parse_sequence(seq_id, version, subject, source, run_id, settings, files, recording_identity(files))
+
+
+def _load_object_sequence(seq_id, version, subject, source, run_id, settings) -> dict:
+    # The recording's objects are read into a temporary folder, under their own names, and parsed
+    # there; their identity is that of the bytes read.
+    import hashlib
+    import tempfile
+
+    try:
+        files = recording_files(source)
+    except s3.StoreError as exc:
+        files = (source,)
+        failure = str(exc)
+    else:
+        failure = None
+    with tempfile.TemporaryDirectory(prefix="wtsj-object-") as folder:
+        local, identity = [], []
+        for k, uri in enumerate(files):
+            target = Path(folder) / str(k) / uri.rsplit("/", 1)[-1]
+            target.parent.mkdir()
+            try:
+                found = None if failure else s3.get(current_settings(), *bucket_and_key(uri))
+                head = None if found is None else s3.head(current_settings(), *bucket_and_key(uri))
+            except s3.StoreError as exc:
+                found, failure = None, str(exc)
+            if found is None or head is None:
+                identity.append(FileIdentity(uri, -1, -1, None))
+                failure = failure or f"{uri}: no such object"
+                continue
+            target.write_bytes(found[0])
+            size, mtime_ns = object_stat(head[0])
+            identity.append(FileIdentity(uri, size, mtime_ns, hashlib.sha256(found[0]).hexdigest()))
+            local.append(str(target))
+        row = _parse_sequence(seq_id, version, subject, source, run_id, settings, files, tuple(identity),
+                              local=None if failure else local, failure=failure)
+    if row["error"]:  # name the objects, not the temporary copies
+        for k, uri in enumerate(files):
+            row["error"] = row["error"].replace(str(Path(folder) / str(k) / uri.rsplit("/", 1)[-1]), uri)
+    return row
+
+
+def _parse_sequence(seq_id, version, subject, source, run_id, settings, files, identity, local=None,
+                    failure=None) -> dict:
     from wtsj_core.mocap import MocapParseError, load_recording
 
-    files = recording_files(source)
-    own, *others = recording_identity(files)
+    own, *others = identity
+    read = list(files) if local is None else local
     row = {"seq_id": seq_id, "version": int(version), "subject": subject, "source": source, "size": own.size,
            "mtime_ns": own.mtime_ns, "sha256": own.sha256, "other_files": [other._asdict() for other in others],
            "ingest_key": settings.key(), "source_frame_rate": None, "source_frames": None, "run_id": run_id}
+    if failure is not None:
+        return _error_row(row, failure)
     try:
         if source.endswith(FEATURE_SUFFIX):
-            features = read_feature_file(source)
+            features = read_feature_file(read[0])
             source_rate, source_frames = settings.frame_rate, len(features)
         else:
             features, source_rate, source_frames = load_recording(  # from exactly the files identified
-                source, files[1] if len(files) > 1 else None, frame_rate=settings.frame_rate,
+                read[0], read[1] if len(read) > 1 else None, frame_rate=settings.frame_rate,
                 joint_map=dict(settings.joint_map), up=settings.up)
         if len(features) == 0:
             raise ValueError("no frames")
@@ -109,7 +223,8 @@ def _error_row(row: dict, reason: str) -> dict:
     return row | {"n_frames": 0, "dim": 0, "features": None, "status": STATUS_ERROR, "error": reason}
 
 
-def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig(), delta: float | None = None):
+def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig(), delta: float | None = None,
+           storage: s3.S3Settings | None = None):
     """Parse every listed file in parallel (``mapInPandas``) into ``sequences`` rows.
 
     Parameters
@@ -124,6 +239,8 @@ def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig(), delta
         Also summarize every ok sequence into blocks of this radius in the same pass, while its
         features are at hand: the rows then carry :data:`BLOCK_COLUMNS` too (null on errors),
         which :func:`jobs.pipeline.summarize.blocks_of_ingested` turns into ``blocks`` rows.
+    storage : jobs.runtime.s3.S3Settings, optional
+        Where the S3 API answers, for a library on S3 (the executors read the bytes themselves).
 
     Returns
     -------
@@ -134,6 +251,8 @@ def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig(), delta
     schema = SEQUENCES if delta is None else f"{SEQUENCES}, {BLOCK_COLUMNS}"
 
     def parse(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
+        if storage is not None:
+            use_settings(storage)
         for batch in batches:
             rows = [load_sequence(r.seq_id, r.version, r.subject, r.source, run_id, settings) for r in batch.itertuples()]
             frame = pd.DataFrame(rows, columns=columns)

@@ -78,9 +78,14 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
 
     from .tiles import tile_sequences
 
+    from jobs.runtime.storage import current_settings, is_object_store, use_settings
+
     runs = sorted(runs)
+    storage = current_settings() if is_object_store(out) else None  # the driver's, for the tasks' reads
 
     def join_tile(batches: Iterator) -> Iterator:
+        if storage is not None:
+            use_settings(storage)
         rows, chunks = tile_candidates((batch.to_pandas() for batch in batches), groups, only_new)
         if rows.empty:
             return

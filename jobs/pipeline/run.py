@@ -33,11 +33,13 @@ from datetime import datetime, timezone
 from jobs.results_folder.folder_format import claim_folder
 from jobs.results_folder.lease import Lease, LeaseBusy, acquire
 from jobs.results_folder.runs_log import current_versions, dead_runs, done_run_ids
+from jobs.runtime.storage import is_object_store
 from jobs.results_folder.schemas import (BLOCKS, JOINED, SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED,
                                          column_names)
 
 from . import tables
 from .caching import CacheScope
+from .current import is_current, publish_current
 from .metrics import measured
 from .runs import RunSummary, mark_aborted, purge_aborted_rows, read_run_log, run_row
 
@@ -46,6 +48,7 @@ APPENDS = ("runs", "sequences", "blocks", "connections", "joined")
 CHECKPOINTS = (
     ("after-recovery", "after-ingest", "after-summarize", "after-grid", "after-filter", "after-join")
     + tuple(f"{side}-append:{table}" for table in APPENDS for side in ("before", "after"))
+    + ("before-publish",)
 )
 
 
@@ -154,6 +157,7 @@ def run_all_pairs(spark, config, *, partitions: int | None = None, log=print,
         run = _Run(spark, config, summary, lease, checkpoint, cache, log, started)
         try:
             _run_steps(run, partitions)
+            _publish_step(run)
         except Exception:
             # A failure rolls the run back at once. An interrupt or exit (BaseException) leaves it
             # as a kill would: invisible to readers, rolled back by the next run.
@@ -199,6 +203,25 @@ def _run_steps(run: _Run, partitions: int) -> None:
     _purge_step(run)
 
 
+def _publish_step(run: _Run) -> None:
+    # The plain Parquet answer, after the done row (or at a run with nothing new, if a killed run
+    # left it behind). A failure here loses nothing: the tables hold the answer, and the next run
+    # publishes it again.
+    if run.summary.status == "nothing new" and is_current(run.out):
+        return
+    run.passed("before-publish")
+    began = time.perf_counter()
+    try:
+        pointer = publish_current(run.out)
+    except Exception as exc:  # noqa: BLE001  (the run itself is done; say so and go on)
+        run.log(f"could not write the current answer ({type(exc).__name__}: {str(exc)[:200]}); "
+                f"the next run writes it")
+        return
+    run.summary.publish_seconds = time.perf_counter() - began
+    run.log(f"  current answer: {pointer['rows']['connections']} connections, "
+            f"{pointer['rows']['sequences']} sequences in {run.summary.publish_seconds:.1f} s")
+
+
 def _roll_back_self(run: _Run) -> None:
     # Best effort: if this fails too (the disk is full, say), the next run rolls this one back.
     try:
@@ -234,15 +257,12 @@ def _sequence_rows(out):
 
 def _plan_step(run: _Run):
     # What this run must do, decided on the driver (the listing and the version rows are small).
-    from jobs.results_folder.file_identity import file_stat
-
-    from .ingest import library_files
+    from .ingest import library_listing
 
     done = done_run_ids(read_run_log(run.out))
     rows = _sequence_rows(run.out)
     current = current_versions(rows, done)
-    listed = {seq_id: str(path) for seq_id, path in library_files(run.config.library)}
-    stats = {seq_id: file_stat(path) for seq_id, path in listed.items()}
+    listed, stats = library_listing(run.config.library)
     to_ingest, removed = plan_ingest(listed, stats, current, rows, run.config.ingest.key())
     marks = _joined_marks(run, done)
     if not to_ingest and not removed:
@@ -332,7 +352,9 @@ def _ingest_step(run: _Run, done, current, marks, to_ingest, removed) -> _Librar
             # local checkpoint: the sequences, the blocks and the grid all read that one parse, and
             # a lost partition fails the run instead of parsing a file again (it may have changed).
             files = run.spark.createDataFrame(to_ingest, "seq_id string, version int, subject string, source string")
-            ingested = ingest(files, run.run_id, run.config.ingest, delta=run.config.join.delta).localCheckpoint()
+            storage = run.config.storage if is_object_store(run.config.library) else None
+            ingested = ingest(files, run.run_id, run.config.ingest, delta=run.config.join.delta,
+                              storage=storage).localCheckpoint()
             frames.insert(0, ingested.select(*column_names(SEQUENCES)))
         if frames:
             stage.rows_out = run.append(frames[0] if len(frames) == 1 else frames[0].unionByName(frames[1]),

@@ -27,6 +27,7 @@ class RunSummary:
     connectable_pairs: int = 0
     connections: int = 0
     seconds: float = 0.0
+    publish_seconds: float = 0.0  # writing the current answer as plain Parquet, after the done row
     stages: list = field(default_factory=list)  # jobs.pipeline.metrics.StageMetrics, in run order
 
     def lines(self) -> list[str]:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from jobs.runtime.storage import table_location
+from jobs.runtime.storage import delta_location, is_object_store, table_location
 
 TABLES = ("sequences", "blocks", "connections", "joined", "runs")
 
@@ -20,7 +20,9 @@ def is_table(spark, out, name: str) -> bool:
     from delta.tables import DeltaTable
 
     path = table_path(out, name)
-    return Path(path).exists() and DeltaTable.isDeltaTable(spark, path)
+    if not is_object_store(out) and not Path(path).exists():
+        return False
+    return DeltaTable.isDeltaTable(spark, path)
 
 
 def spark_table(spark, out, name: str, schema: str):
@@ -75,7 +77,8 @@ def append(df, out, name: str) -> int:
     path = table_path(out, name)
     df.write.format("delta").mode("append").save(path)
     try:
-        metrics = next(iter(DeltaTable(path).history(1))).get("operationMetrics") or {}
+        uri, options = delta_location(out, name)
+        metrics = next(iter(DeltaTable(uri, storage_options=options).history(1))).get("operationMetrics") or {}
         return int(metrics.get("numOutputRows", -1))
     except Exception:  # noqa: BLE001  (a report only)
         return -1

@@ -1,5 +1,8 @@
 """What identifies a recording's content: every file it is read from, by size and mtime (cheap) and SHA-256 (sure).
 
+A file on S3 (an ``s3a://`` URI) is identified the same way: its size and its ``Last-Modified``
+time stand for the cheap check, the SHA-256 of its bytes for the sure one.
+
 A recording is read from one file (BVH, feature file) or several (an AMC file and its ASF
 skeleton: :func:`wtsj_core.mocap.library.recording_files`). The ingest records the identity
 of each of them on the sequence's row; the next run and ``wtsj splice`` compare it with the
@@ -13,6 +16,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
 
+from jobs.runtime import s3
+from jobs.runtime.storage import bucket_and_key, current_settings, is_object_store
+
 
 class FileIdentity(NamedTuple):
     """One file of a recording as it was read."""
@@ -25,6 +31,12 @@ class FileIdentity(NamedTuple):
 
 def file_stat(path) -> tuple[int, int]:
     """Return ``(size in bytes, mtime in ns)`` of a file, or ``(-1, -1)`` if it cannot be read."""
+    if is_object_store(str(path)):
+        try:
+            found = s3.head(current_settings(), *bucket_and_key(str(path)))
+        except s3.StoreError:
+            return -1, -1
+        return (-1, -1) if found is None else object_stat(found[0])
     try:
         st = Path(path).stat()
     except OSError:
@@ -34,6 +46,12 @@ def file_stat(path) -> tuple[int, int]:
 
 def file_sha256(path) -> str | None:
     """Return the SHA-256 hex digest of a file's content, or None if it cannot be read."""
+    if is_object_store(str(path)):
+        try:
+            found = s3.get(current_settings(), *bucket_and_key(str(path)))
+        except s3.StoreError:
+            return None
+        return None if found is None else hashlib.sha256(found[0]).hexdigest()
     digest = hashlib.sha256()
     try:
         with open(path, "rb") as f:
@@ -58,7 +76,33 @@ def recording_files(source) -> tuple[str, ...]:
     """
     from wtsj_core.mocap.library import recording_files as files_of
 
+    if is_object_store(str(source)):
+        return object_recording_files(str(source))
     return tuple(str(path) for path in files_of(source))
+
+
+def object_stat(info: s3.ObjectInfo) -> tuple[int, int]:
+    """``(size, Last-Modified in ns)`` of an object of a listing or a HEAD: its cheap identity."""
+    return int(info.size), int(round(info.last_modified.timestamp() * 1e9))
+
+
+def object_recording_files(uri: str) -> tuple[str, ...]:
+    """:func:`recording_files` of an object: an AMC object's skeleton is found as on a disk.
+
+    ``NN.asf`` beside ``NN_MM.amc`` (one HEAD), else the folder's only ``.asf`` object.
+    """
+    if not uri.lower().endswith(".amc"):
+        return (uri,)
+    settings = current_settings()
+    bucket, key = bucket_and_key(uri)
+    folder, _, name = key.rpartition("/")
+    named = f"{folder}/{name.split('_', 1)[0]}.asf" if folder else f"{name.split('_', 1)[0]}.asf"
+    if s3.head(settings, bucket, named) is not None:
+        return uri, f"s3a://{bucket}/{named}"
+    prefix = f"{folder}/" if folder else ""
+    candidates = [item.key for item in s3.list_objects(settings, bucket, prefix)
+                  if "/" not in item.key[len(prefix):] and item.key.lower().endswith(".asf")]
+    return (uri, f"s3a://{bucket}/{candidates[0]}") if len(candidates) == 1 else (uri,)
 
 
 def recording_identity(files: Sequence) -> tuple[FileIdentity, ...]:

@@ -10,7 +10,8 @@ import json
 import os
 import uuid
 
-from jobs.runtime.storage import local_folder
+from jobs.runtime import s3
+from jobs.runtime.storage import bucket_and_key, current_settings, is_object_store, local_folder
 
 FORMAT_NAME = "wtsj-results"
 FORMAT_VERSION = 6  # 6: sequence ids are library-relative paths without suffix
@@ -37,6 +38,9 @@ def check_folder(out) -> None:
     FolderFormatError
         No marker (another tool's folder, or a folder of an older format), or another version.
     """
+    if is_object_store(out):
+        _check_info(out, f"{out}/{MARKER}", _object_marker(out))
+        return
     out = local_folder(out)
     marker = out / MARKER
     if not marker.is_file():
@@ -45,9 +49,28 @@ def check_folder(out) -> None:
             f"{out} is not a results folder of wtsj all-pairs (no {MARKER}; it holds "
             f"{', '.join(found) or 'nothing'})")
     try:
-        info = json.loads(marker.read_text(encoding="utf-8"))
+        text = marker.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FolderFormatError(f"{marker} is unreadable ({exc}): not a results folder of wtsj") from None
+    _check_info(out, marker, text)
+
+
+def _object_marker(out) -> str:
+    bucket, key = bucket_and_key(out, MARKER)
+    found = s3.get(current_settings(), bucket, key)
+    if found is None:
+        listed = s3.list_objects(current_settings(), bucket, _listing_prefix(out), limit=5)
+        names = [item.key.rsplit("/", 1)[-1] for item in listed]
+        raise FolderFormatError(f"{out} is not a results folder of wtsj all-pairs (no {MARKER}; it holds "
+                                f"{', '.join(names) or 'nothing'})")
+    return found[0].decode("utf-8", errors="replace")
+
+
+def _check_info(out, marker, text: str) -> None:
+    try:
+        info = json.loads(text)
         name, version = info["format"], int(info["version"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
+    except (ValueError, KeyError, TypeError) as exc:
         raise FolderFormatError(f"{marker} is unreadable ({exc}): not a results folder of wtsj") from None
     if name != FORMAT_NAME:
         raise FolderFormatError(f"{out} holds format {name!r}, not {FORMAT_NAME!r}: give a new folder with --out")
@@ -70,6 +93,9 @@ def claim_folder(out) -> None:
     FolderFormatError
         The folder holds another tool's files, or another format version.
     """
+    if is_object_store(out):
+        _claim_object_folder(out)
+        return
     out = local_folder(out)
     out.mkdir(parents=True, exist_ok=True)
     if (out / MARKER).is_file():
@@ -83,3 +109,25 @@ def claim_folder(out) -> None:
     tmp = out / f".{MARKER}.{uuid.uuid4().hex}"
     tmp.write_text(json.dumps({"format": FORMAT_NAME, "version": FORMAT_VERSION}) + "\n", encoding="utf-8")
     os.replace(tmp, out / MARKER)  # atomic: a reader sees no marker or the whole marker
+
+
+def _claim_object_folder(out) -> None:
+    settings = current_settings()
+    bucket, key = bucket_and_key(out, MARKER)
+    if s3.get(settings, bucket, key) is None:
+        prefix = _listing_prefix(out)
+        listed = s3.list_objects(settings, bucket, prefix, limit=6)
+        foreign = sorted({item.key[len(prefix):].split("/")[0] for item in listed})
+        foreign = [name for name in foreign if name not in _CLAIMABLE]
+        if foreign:
+            raise FolderFormatError(
+                f"{out} is not empty and is not a results folder of wtsj (it holds {', '.join(foreign[:5])}): "
+                f"give an empty or new prefix with --out")
+        body = (json.dumps({"format": FORMAT_NAME, "version": FORMAT_VERSION}) + "\n").encode()
+        s3.put(settings, bucket, key, body, if_none_match=True)  # one of racing first runs writes it
+    check_folder(out)
+
+
+def _listing_prefix(out) -> str:
+    key = bucket_and_key(out)[1]
+    return f"{key}/" if key else ""

@@ -1,6 +1,7 @@
 """The results folder's lease: at most one run works on a folder at a time.
 
-A run holds ``OUT/_lease.json``. It is written aside, fsynced, then hard-linked into place (atomic,
+On a file system (below); on S3, by conditional writes (:mod:`.object_lease`), with the same
+rules for who counts as dead. A run holds ``OUT/_lease.json``. It is written aside, fsynced, then hard-linked into place (atomic,
 never visible half-written) and names the run, its host, boot and process, and the holder's own
 ``timeout``. The holder renews it every ``timeout / 5`` seconds by touching it.
 
@@ -33,7 +34,7 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from jobs.runtime.storage import local_folder
+from jobs.runtime.storage import is_object_store, local_folder
 
 LEASE_FILE = "_lease.json"
 SEEN_FOLDER = "_lease.seen"
@@ -47,7 +48,8 @@ class LeaseLost(RuntimeError):
     """This run's lease was broken by another run (this run was taken for dead)."""
 
 
-def _boot_id() -> str:
+def boot_id() -> str:
+    """This machine's boot id ("unknown" where the kernel does not say)."""
     try:
         return Path("/proc/sys/kernel/random/boot_id").read_text().strip()
     except OSError:
@@ -72,8 +74,9 @@ def _process_start(pid: int) -> str | None:
     return stat.rsplit(")", 1)[1].split()[19]  # field 22, counted after the command name
 
 
-def _this_process() -> dict:
-    return {"host": socket.gethostname(), "boot_id": _boot_id(), "pid_ns": _pid_namespace(),
+def this_process() -> dict:
+    """Who this process is, as a lease records it: host, boot, pid namespace, pid and its start time."""
+    return {"host": socket.gethostname(), "boot_id": boot_id(), "pid_ns": _pid_namespace(),
             "pid": os.getpid(), "pid_start": _process_start(os.getpid())}
 
 
@@ -120,20 +123,30 @@ def _same_file(st: os.stat_result, token: list) -> bool:
     return [st.st_ino, st.st_mtime_ns, st.st_size] == [token[0], token[1], token[3]]
 
 
-def _read_info(path: Path) -> dict | None:
+def read_info(path: Path) -> dict | None:
+    """A lease file's content, or None if it is unreadable (see :func:`parse_info`)."""
     try:
-        info = json.loads(path.read_text(encoding="utf-8"))
+        return parse_info(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def parse_info(text: str) -> dict | None:
+    """A lease's JSON as a dict with ``run_id``, ``timeout`` (float or None) and ``pid``; None if unreadable."""
+    try:
+        info = json.loads(text)
         if not isinstance(info, dict) or not isinstance(info.get("run_id"), str):
             return None
         info["timeout"] = float(info["timeout"]) if info.get("timeout") is not None else None
         info["pid"] = int(info.get("pid", -1))
         return info
-    except (OSError, ValueError, TypeError, UnicodeDecodeError):
+    except (ValueError, TypeError):
         return None
 
 
-def _holder_process_gone(info: dict) -> bool:
-    me = _this_process()
+def holder_process_gone(info: dict) -> bool:
+    """True if the lease's holder ran on this host, boot and pid namespace and its process is gone."""
+    me = this_process()
     if any(info.get(key) != me[key] for key in ("host", "boot_id", "pid_ns")) or "unknown" in (
             me["boot_id"], me["pid_ns"]):
         return False  # another host, boot or namespace: its processes are not visible from here
@@ -158,7 +171,7 @@ def _folder_age(folder: Path, st: os.stat_result) -> float | None:
 def _seen_for(folder: Path, token: list) -> float:
     """Seconds this host has seen a lease with ``token`` unchanged (0 on first sight; recorded)."""
     seen_dir = folder / SEEN_FOLDER
-    path = seen_dir / f"{socket.gethostname()}-{_boot_id()}.json"
+    path = seen_dir / f"{socket.gethostname()}-{boot_id()}.json"
     now = time.monotonic()
     try:
         seen = json.loads(path.read_text(encoding="utf-8"))
@@ -192,6 +205,10 @@ def judge(out, own_timeout: float) -> tuple[Holder, list] | None:
         None if nobody holds the lease; otherwise the holder and the file's token (pass it to
         the break, which only moves the very file judged).
     """
+    if is_object_store(out):
+        from .object_lease import judge as judge_object
+
+        return judge_object(out, own_timeout)
     folder = local_folder(out)
     path = folder / LEASE_FILE
     try:
@@ -199,7 +216,7 @@ def judge(out, own_timeout: float) -> tuple[Holder, list] | None:
     except FileNotFoundError:
         return None
     token = _token(st)
-    info = _read_info(path)
+    info = read_info(path)
     unchanged = _seen_for(folder, token)
     if info is None:
         age = _folder_age(folder, st)
@@ -209,7 +226,7 @@ def judge(out, own_timeout: float) -> tuple[Holder, list] | None:
                   f"unreadable; counts as dead once older than {own_timeout:g} s")
         return Holder("unknown", "unknown", -1, None, shown, dead, reason), token
     timeout = info["timeout"] if info["timeout"] is not None else own_timeout
-    if _holder_process_gone(info):
+    if holder_process_gone(info):
         dead, reason = True, "its process is gone"
     elif unchanged > timeout:
         dead, reason = True, f"not renewed for its timeout of {timeout:g} s"
@@ -252,7 +269,7 @@ class Lease:
         self._thread = None
 
     def _owned(self) -> bool:
-        info = _read_info(self.path)
+        info = read_info(self.path)
         return info is not None and info["run_id"] == self.run_id
 
     def renew(self) -> None:
@@ -326,14 +343,19 @@ def acquire(out, run_id: str, timeout: float, wait: float = 0.0, poll: float = 1
 
     Returns
     -------
-    Lease
-        Held (not yet renewing: call :meth:`Lease.start_renewing`).
+    Lease or jobs.results_folder.object_lease.ObjectLease
+        Held (not yet renewing: call :meth:`Lease.start_renewing`). On S3, the lease is taken by
+        conditional writes (:mod:`.object_lease`).
 
     Raises
     ------
     LeaseBusy
         A live run holds the lease (still, after ``wait`` seconds).
     """
+    if is_object_store(out):
+        from .object_lease import acquire as acquire_object
+
+        return acquire_object(out, run_id, timeout, wait, poll)
     folder = local_folder(out)
     path = folder / LEASE_FILE
     deadline = time.monotonic() + max(0.0, wait)
@@ -372,7 +394,7 @@ def _create(path: Path, run_id: str, timeout: float) -> bool:
     # Written aside and fsynced, then hard-linked into place: atomic, and never seen half-written
     # even after a crash of the machine.
     tmp = path.with_name(f".{LEASE_FILE}.{uuid.uuid4().hex}")
-    info = {"run_id": run_id, **_this_process(), "timeout": float(timeout),
+    info = {"run_id": run_id, **this_process(), "timeout": float(timeout),
             "since": datetime.now(timezone.utc).isoformat()}
     with open(tmp, "w", encoding="utf-8") as handle:
         json.dump(info, handle)

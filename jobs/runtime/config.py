@@ -6,7 +6,8 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from jobs.runtime.storage import local_folder
+from jobs.runtime.s3 import S3Settings
+from jobs.runtime.storage import is_object_store, parse_folder
 from wtsj_core.join import METHODS
 from wtsj_core.mocap import BODY_POINTS, UP_AXES, check_frame_rate
 from wtsj_core.validation import check_delta, check_eps, check_l
@@ -129,11 +130,12 @@ class Config:
     join: JoinConfig
     grid: GridConfig
     spark: SparkConfig
-    library: Path
-    out: Path
+    library: Path | str  # a local folder, or an s3a:// URI
+    out: Path | str
     runs: RunsConfig = RunsConfig(600.0, 0.0)
     ingest: IngestConfig = IngestConfig()
     splice: SpliceConfig = SpliceConfig()
+    storage: S3Settings = S3Settings()
 
 
 _SCHEMA = {
@@ -146,10 +148,11 @@ _SCHEMA = {
     "spark": {"master": (str,), "partitions": (int,), "conf": (dict,), "ui": (str,)},
     "runs": {"lease_timeout": (int, float), "wait": (int, float)},
     "splice": {"blend_seconds": (int, float)},
+    "storage": {"endpoint": (str,), "region": (str,), "path_style": (bool,)},
 }
 # Keys a config file may leave out, and their values then (older files predate them).
 _OPTIONAL = {"min_seconds": None, "frame_rate": 120.0, "up": "auto", "joints": {}, "ui": "auto",
-             "blend_seconds": 0.25}
+             "blend_seconds": 0.25, "endpoint": "", "region": "", "path_style": False}
 _MAX_GRID_DIMS = 6
 
 
@@ -206,7 +209,7 @@ def _flatten_checked(raw: dict, path: Path) -> dict:
                 known = ", ".join(_SCHEMA[section])
                 raise ConfigError(f"{path}: unknown key {section}.{key} (known: {known})")
             types = _SCHEMA[section][key]
-            if isinstance(value, bool) or not isinstance(value, types):
+            if (isinstance(value, bool) and bool not in types) or not isinstance(value, types):
                 raise ConfigError(f"{path}: {section}.{key} has the wrong type ({type(value).__name__})")
             flat[key] = value
     for key, value in _OPTIONAL.items():
@@ -300,12 +303,12 @@ def _build(flat: dict, path: Path) -> Config:
         raise ConfigError(f"splice.blend_seconds must be a number of seconds >= 0, got {blend!r}")
     root = _PATHS_ROOT
 
-    def resolve(key: str, value: str) -> Path:
+    def resolve(key: str, value) -> Path | str:
         try:
-            folder = local_folder(value)
+            folder = parse_folder(value)
         except ValueError as exc:
             raise ConfigError(f"paths.{key}: {exc}") from None
-        return folder if folder.is_absolute() else root / folder
+        return folder if is_object_store(folder) or folder.is_absolute() else root / folder
 
     return Config(
         JoinConfig(float(eps), int(l), float(delta), method, min_seconds),
@@ -316,4 +319,17 @@ def _build(flat: dict, path: Path) -> Config:
         RunsConfig(float(lease_timeout), float(wait)),
         ingest,
         SpliceConfig(float(blend)),
+        _storage(flat),
     )
+
+
+def _storage(flat: dict) -> S3Settings:
+    endpoint = flat["endpoint"].strip()
+    if endpoint and not endpoint.startswith(("http://", "https://")):
+        raise ConfigError(f"storage.endpoint must be an http:// or https:// URL, got {endpoint!r}")
+    import os
+
+    # An empty endpoint or region: the environment's (AWS_ENDPOINT_URL, AWS_REGION), else Amazon S3's.
+    endpoint = endpoint or os.environ.get("AWS_ENDPOINT_URL_S3") or os.environ.get("AWS_ENDPOINT_URL") or None
+    region = flat["region"].strip() or os.environ.get("AWS_REGION") or os.environ.get("AWS_DEFAULT_REGION") or None
+    return S3Settings(endpoint.rstrip("/") if endpoint else None, region, bool(flat["path_style"]))

@@ -169,7 +169,7 @@ def _launch_quiet_gateway(launch_conf):
 
 
 def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf: dict | None = None,
-                  ui: bool = False):
+                  ui: bool = False, object_store: bool = False):
     """Create (or reuse) a Spark session with Delta Lake.
 
     The executors run the Python that ``spark.pyspark.python`` names (in ``conf``, or given to
@@ -187,6 +187,9 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
         Extra Spark settings (e.g. ``spark.sql.shuffle.partitions``).
     ui : bool, optional
         Start the Spark UI and show the console progress bar (interactive runs); off by default.
+    object_store : bool, optional
+        Also load Hadoop's S3A connector (``hadoop-aws`` and its AWS SDK, from Maven) for
+        ``s3a://`` folders; its ``fs.s3a.*`` settings come in ``conf``.
 
     Returns
     -------
@@ -215,6 +218,11 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
     if master:
         settings["spark.master"] = master
     settings.update({key: str(value) for key, value in (conf or {}).items()})
+    if object_store:
+        from jobs.runtime.storage import HADOOP_AWS_PACKAGE
+
+        packages = [p for p in settings["spark.jars.packages"].split(",") if p]
+        settings["spark.jars.packages"] = ",".join(dict.fromkeys([*packages, HADOOP_AWS_PACKAGE]))
     quiet = False
     if SparkContext._active_spark_context is None:
         # Start (or, under spark-submit, join) the JVM first, as getOrCreate would, so that what it

@@ -1,28 +1,124 @@
-"""Where the library and the results live: local paths and ``file://`` URIs, mapped in one place.
+"""Where the library and the results live: local folders, ``file://`` URIs and S3, mapped in one place.
 
-Every table read, Spark's and delta-rs's (the driver's bookkeeping, the executors' feature
-reads, the query tools), and every write goes through :func:`table_location`, which takes the
-folder from :func:`local_folder`. The results folder also holds the run lease and the format
-marker, which need a file system with atomic rename and hard links: a local disk or a shared
-mount (NFS and the like) that every executor sees. Object stores are refused with a one-line
-reason. Their URIs would differ between the engines anyway: Spark's Hadoop connector wants
-``s3a://bucket/path`` with ``spark.hadoop.fs.s3a.*`` settings, while delta-rs wants
-``s3://bucket/path`` with ``AWS_*`` storage options. Supporting them means mapping both here,
-plus a lease that does not rely on the file system.
+A folder is given as one URI. A local path or ``file://`` URI stays a :class:`pathlib.Path`; an
+object-store URI (``s3a://bucket/prefix`` or ``s3://bucket/prefix``) becomes the canonical string
+``s3a://bucket/prefix``. Each engine then gets the form it takes:
+
+* Spark (the tables, the executors' feature reads): ``s3a://bucket/prefix/table`` through Hadoop's
+  S3A connector (``hadoop-aws`` from Maven, :func:`spark_settings`);
+* delta-rs (the driver's bookkeeping, every reader): ``s3://bucket/prefix/table`` with storage
+  options (:func:`delta_location`);
+* the lease, the format marker and the current answer: the S3 API through boto3
+  (:mod:`jobs.runtime.s3`), with conditional writes.
+
+Where the S3 API answers (endpoint, region, path-style access) is the ``[storage]`` config
+section, installed for the process with :func:`use_settings`. Credentials always come from the
+standard AWS chain.
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
+from jobs.runtime.s3 import S3Settings, credentials
 
-def local_folder(location: str | Path) -> Path:
+OBJECT_SCHEMES = ("s3a", "s3")
+# Hadoop's S3A connector at the version of the Hadoop client that pyspark ships; it brings the
+# matching AWS SDK bundle.
+HADOOP_AWS_PACKAGE = "org.apache.hadoop:hadoop-aws:3.4.2"
+
+_settings = {"current": None}
+
+
+def use_settings(settings: S3Settings | None) -> None:
+    """Install the process's S3 settings (the ``[storage]`` section); None: from the environment.
+
+    Parameters
+    ----------
+    settings : S3Settings or None
+
+    Returns
+    -------
+    None
+    """
+    _settings["current"] = settings
+
+
+def current_settings() -> S3Settings:
+    """The process's S3 settings: those installed by :func:`use_settings`, else the environment's.
+
+    Returns
+    -------
+    S3Settings
+        Without installed settings: ``AWS_ENDPOINT_URL`` and ``AWS_REGION`` of the environment,
+        path-style access when an endpoint is given.
+    """
+    installed = _settings["current"]
+    if installed is not None:
+        return installed
+    endpoint = os.environ.get("AWS_ENDPOINT_URL_S3") or os.environ.get("AWS_ENDPOINT_URL") or None
+    region = os.environ.get("AWS_REGION") or os.environ.get("AWS_DEFAULT_REGION") or None
+    return S3Settings(endpoint, region, path_style=endpoint is not None)
+
+
+def is_object_store(location) -> bool:
+    """True for an ``s3a://`` or ``s3://`` folder.
+
+    Parameters
+    ----------
+    location : str or Path
+
+    Returns
+    -------
+    bool
+    """
+    return isinstance(location, str) and urlparse(location).scheme in OBJECT_SCHEMES
+
+
+def parse_folder(location) -> Path | str:
+    """A folder given as a path or URI, in the form the rest of the product takes.
+
+    Parameters
+    ----------
+    location : str or Path
+        ``/data/wtsj``, ``relative/dir``, ``file:///data/wtsj``, ``file://localhost/data/wtsj``,
+        ``s3a://bucket/prefix`` or ``s3://bucket/prefix``.
+
+    Returns
+    -------
+    pathlib.Path or str
+        A Path for a local folder; ``"s3a://bucket/prefix"`` (no trailing slash) for S3.
+
+    Raises
+    ------
+    ValueError
+        For another scheme (``hdfs://``, ...), a ``file://`` URI naming another host, or an S3 URI
+        without a bucket.
+    """
+    text = str(location)
+    if "://" not in text and not text.startswith("file:"):
+        return Path(text)
+    parsed = urlparse(text)
+    if parsed.scheme in OBJECT_SCHEMES:
+        if not parsed.netloc:
+            raise ValueError(f"{text}: an S3 folder names its bucket: s3a://bucket/prefix")
+        prefix = unquote(parsed.path).strip("/")
+        return f"s3a://{parsed.netloc}/{prefix}" if prefix else f"s3a://{parsed.netloc}"
+    if parsed.scheme != "file":
+        raise ValueError(f"{text}: the folder must be a local path, a file:// URI (a shared mount is fine) or "
+                         f"an S3 URI (s3a://bucket/prefix); {parsed.scheme}:// is not supported")
+    if parsed.netloc not in ("", "localhost"):
+        raise ValueError(f"{text}: a file:// URI must name this machine (file:///path), not {parsed.netloc!r}")
+    return Path(unquote(parsed.path))
+
+
+def local_folder(location) -> Path:
     """The local path of a folder given as a path or a ``file://`` URI.
 
     Parameters
     ----------
     location : str or Path
-        ``/data/wtsj``, ``relative/dir``, ``file:///data/wtsj`` or ``file://localhost/data/wtsj``.
 
     Returns
     -------
@@ -31,43 +127,159 @@ def local_folder(location: str | Path) -> Path:
     Raises
     ------
     ValueError
-        For another scheme (``s3a://``, ``hdfs://``, ...) or a ``file://`` URI naming another host.
+        For an S3 folder (the caller needs a local one) or a scheme :func:`parse_folder` refuses.
     """
-    text = str(location)
-    if "://" not in text and not text.startswith("file:"):
-        return Path(text)
-    parsed = urlparse(text)
-    if parsed.scheme != "file":
-        raise ValueError(f"{text}: the folder must be a local path or a file:// URI (a shared mount is fine); "
-                         f"{parsed.scheme}:// is not supported: the run lease needs a file system")
-    if parsed.netloc not in ("", "localhost"):
-        raise ValueError(f"{text}: a file:// URI must name this machine (file:///path), not {parsed.netloc!r}")
-    return Path(unquote(parsed.path))
+    folder = parse_folder(location)
+    if isinstance(folder, str):
+        raise ValueError(f"{folder}: this needs a local folder, not an object store")
+    return folder
 
 
-def table_location(out: str | Path, name: str) -> str:
-    """The location of table ``name`` under the results folder, as both Spark and delta-rs take it.
+def bucket_and_key(location, *names: str) -> tuple[str, str]:
+    """The bucket and the key of ``location/names...`` on S3.
+
+    Parameters
+    ----------
+    location : str
+        An S3 folder.
+    *names : str
+        Path parts below it.
+
+    Returns
+    -------
+    (str, str)
+        The key has no leading slash and, for a folder, no trailing one.
+    """
+    parsed = urlparse(str(parse_folder(location)))
+    parts = [parsed.path.strip("/"), *(n.strip("/") for n in names)]
+    return parsed.netloc, "/".join(p for p in parts if p)
+
+
+def child(location, *names: str) -> Path | str:
+    """``location/names...`` as a Path (local) or an ``s3a://`` URI.
+
+    Parameters
+    ----------
+    location : str or Path
+    *names : str
+
+    Returns
+    -------
+    pathlib.Path or str
+    """
+    folder = parse_folder(location)
+    if isinstance(folder, Path):
+        return folder.joinpath(*names)
+    bucket, key = bucket_and_key(folder, *names)
+    return f"s3a://{bucket}/{key}"
+
+
+def absolute(location) -> Path | str:
+    """``location`` with a local path made absolute (S3 URIs as they are)."""
+    folder = parse_folder(location)
+    return folder.absolute() if isinstance(folder, Path) else folder
+
+
+def table_location(out, name: str) -> str:
+    """The location of table ``name`` under the results folder, as Spark takes it.
 
     Parameters
     ----------
     out : str or Path
-        The results folder (path or ``file://`` URI).
+        The results folder.
     name : str
         Table name.
 
     Returns
     -------
     str
-        An absolute local path.
+        An absolute local path, or ``s3a://bucket/prefix/name``.
     """
-    return str((local_folder(out) / name).absolute())
+    return str(absolute(child(out, name)))
 
 
-def folder_argument(text: str) -> Path:
-    """``argparse`` type of ``--out`` and ``--library``: :func:`local_folder`, errors as usage errors."""
+def delta_location(out, name: str) -> tuple[str, dict | None]:
+    """The location of table ``name`` as delta-rs takes it, with its storage options.
+
+    Parameters
+    ----------
+    out : str or Path
+        The results folder.
+    name : str
+        Table name.
+
+    Returns
+    -------
+    (str, dict or None)
+        An absolute local path and None; or ``s3://bucket/prefix/name`` and the options: the
+        endpoint, region and addressing of :func:`current_settings`, conditional put by ETag (how
+        delta-rs commits safely on S3) and the chain's credentials, in memory only.
+    """
+    folder = parse_folder(out)
+    if isinstance(folder, Path):
+        return str((folder / name).absolute()), None
+    bucket, key = bucket_and_key(folder, name)
+    return f"s3://{bucket}/{key}", delta_storage_options(current_settings())
+
+
+def delta_storage_options(settings: S3Settings) -> dict:
+    """delta-rs storage options for ``settings`` (credentials from the standard chain).
+
+    Parameters
+    ----------
+    settings : S3Settings
+
+    Returns
+    -------
+    dict
+    """
+    import boto3
+
+    options = {"conditional_put": "etag", **credentials()}
+    options["AWS_REGION"] = settings.region or boto3.session.Session().region_name or "us-east-1"
+    if settings.endpoint:
+        options["AWS_ENDPOINT_URL"] = settings.endpoint
+        if settings.endpoint.startswith("http://"):
+            options["AWS_ALLOW_HTTP"] = "true"
+    if settings.path_style:
+        options["AWS_VIRTUAL_HOSTED_STYLE_REQUEST"] = "false"
+    return options
+
+
+def spark_settings(settings: S3Settings) -> dict:
+    """Spark settings of the S3A connector for ``settings``: Hadoop's ``fs.s3a.*`` keys.
+
+    Parameters
+    ----------
+    settings : S3Settings
+
+    Returns
+    -------
+    dict
+        Credentials from the AWS SDK's default chain (environment, system properties, web
+        identity, profile, container and instance roles). ``spark.jars.packages`` is left to
+        :func:`jobs.runtime.session.build_session` (it adds :data:`HADOOP_AWS_PACKAGE`).
+    """
+    conf = {
+        "spark.hadoop.fs.s3a.aws.credentials.provider":
+            "software.amazon.awssdk.auth.credentials.DefaultCredentialsProvider",
+        "spark.hadoop.fs.s3a.path.style.access": str(bool(settings.path_style)).lower(),
+    }
+    if settings.endpoint:
+        conf["spark.hadoop.fs.s3a.endpoint"] = settings.endpoint
+        conf["spark.hadoop.fs.s3a.connection.ssl.enabled"] = str(settings.endpoint.startswith("https://")).lower()
+    if settings.region:
+        conf["spark.hadoop.fs.s3a.endpoint.region"] = settings.region
+    elif settings.endpoint:
+        conf["spark.hadoop.fs.s3a.endpoint.region"] = "us-east-1"  # a custom server ignores it; S3A needs one
+    return conf
+
+
+def folder_argument(text: str) -> Path | str:
+    """``argparse`` type of ``--out`` and ``--library``: :func:`parse_folder`, errors as usage errors."""
     import argparse
 
     try:
-        return local_folder(text)
+        return parse_folder(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None

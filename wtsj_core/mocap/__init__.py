@@ -14,7 +14,7 @@ from .errors import MocapParseError
 from .features import FEATURE_DIM, FEATURE_NAMES, FEATURES, Feature, geometric_features, raw_features
 from .frame_rate import check_frame_rate, resample_motion, resampled_frame_count, source_frames
 from .channels import ChannelMotion, JointChannels
-from .library import (Recording, find_skeleton, id_matches, iter_library, load_features, load_recording,
+from .library import (MOTION_SUFFIXES, Recording, find_skeleton, id_matches, iter_library, load_features, load_recording,
                       read_channel_motion, read_motion, sequence_ids)
 from .motion import Motion
 from .orientation import UP_AXES, detect_up_axis
@@ -24,7 +24,7 @@ from .splice import SpliceError, check_same_rig, splice
 
 __all__ = [
     "BODY_POINTS", "Bone", "CMU_FRAME_RATE", "ChannelMotion", "JointChannels", "SpliceError", "check_same_rig",
-    "id_matches",
+    "id_matches", "MOTION_SUFFIXES",
     "read_channel_motion", "splice", "FEATURES", "FEATURE_DIM", "FEATURE_NAMES", "Feature",
     "MocapParseError", "Motion", "RIGS", "Recording", "RigError", "Root", "Skeleton", "UP_AXES", "Units", "body_unit",
     "check_frame_rate", "detect_up_axis", "find_skeleton", "geometric_features", "iter_library",
