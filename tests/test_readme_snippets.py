@@ -41,6 +41,7 @@ def test_the_tables_section_has_the_delta_rs_and_duckdb_snippet():
     assert blocks, "no ```python block under the README's Tables heading"
     code = "\n".join(blocks)
     assert "library_connections" in code and "duckdb" in code and '"out"' in code
+    assert "out/current/connections" in code  # the plain Parquet answer
 
 
 def test_readme_table_snippets_run_against_real_results(results, sample_expected, tmp_path, monkeypatch, capfd):

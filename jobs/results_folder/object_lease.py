@@ -29,7 +29,7 @@ from datetime import datetime, timezone
 from jobs.runtime import s3
 from jobs.runtime.storage import bucket_and_key, current_settings
 
-from .lease import (LEASE_FILE, SEEN_FOLDER, Holder, LeaseBusy, LeaseLost, boot_id, holder_process_gone, parse_info,
+from .lease_holder import (LEASE_FILE, SEEN_FOLDER, Holder, LeaseBusy, LeaseLost, boot_id, holder_process_gone, parse_info,
                     this_process)
 
 _RELEASED = "released"
