@@ -657,8 +657,42 @@ def library_connections(out, params: RunParams) -> pd.DataFrame:
     pandas.DataFrame
         ``seq_a, seq_b, a_start, a_end, b_start, b_end, score, time_scale, family, representative``.
     """
-    conns = read_table(out, "connections", columns=["seq_a", "ver_a", "seq_b", "ver_b", "a_start", "a_end",
-                                                    "b_start", "b_end", "score", "time_scale", "family",
-                                                    "representative"],
-                       filters=runs_filter(params))
-    return _current_connections(conns, out, params).drop(columns=["ver_a", "ver_b"])
+    return library_connections_arrow(out, params).to_pandas()
+
+
+def library_connections_arrow(out, params: RunParams):
+    """:func:`library_connections` as an Arrow table, without a per-row pass over the common case.
+
+    A connection's sequences were joined at the versions it records, so only connections of a
+    sequence whose current version is not the joined one (changed or removed since) can be stale.
+    Those few are checked row by row; every other row is read as stored.
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+    params : RunParams
+
+    Returns
+    -------
+    pyarrow.Table
+        The same rows and columns (strings may be Arrow ``string_view``), in no promised order.
+    """
+    import pyarrow as pa
+
+    columns = ["seq_a", "ver_a", "seq_b", "ver_b", "a_start", "a_end", "b_start", "b_end", "score", "time_scale",
+               "family", "representative"]
+    current = library_versions(out, params)
+    joined = read_table(out, "joined", columns=["seq_id", "version"], filters=runs_filter(params))
+    changed = sorted({str(s) for s, v in zip(joined.seq_id, joined.version) if current.get(str(s)) != int(v)})
+    base = runs_filter(params)
+    if not changed:
+        return read_arrow(out, "connections", columns=columns, filters=base).drop_columns(["ver_a", "ver_b"])
+    clean = read_arrow(out, "connections", columns=columns,
+                       filters=base + [("seq_a", "not in", changed), ("seq_b", "not in", changed)])
+    touched = read_table(out, "connections", columns=columns,
+                         filters=[base + [("seq_a", "in", changed)], base + [("seq_b", "in", changed)]])
+    kept = _current_connections(touched, out, params)
+    rest = pa.Table.from_pandas(kept, schema=pa.schema([clean.schema.field(c) for c in columns]),
+                                preserve_index=False)
+    return pa.concat_tables([clean, rest]).drop_columns(["ver_a", "ver_b"])

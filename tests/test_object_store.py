@@ -212,14 +212,12 @@ def test_a_library_on_s3_is_joined_as_the_local_one(store, tmp_path, sample_resu
     run = _wtsj(store, "all-pairs", "--config", config, "--library", library, "--out", out)
     assert run.returncode == 0, run.stderr
     _same_answer(out, sample_results)
-    sources = library_state(out).current
-    assert len(sources) == 3
-    again = _wtsj(store, "all-pairs", "--config", config, "--library", library, "--out", out)
-    assert again.returncode == 0 and "nothing new" in again.stdout, again.stdout + again.stderr
-    # An object rewritten with other content is ingested again; a broken one is quarantined.
+    # An object rewritten with other content is ingested again and quarantined; the objects whose
+    # size and Last-Modified are unchanged are not read again.
     s3.put(current_settings(), bucket, f"{prefix}/subjects/02/02_03.amc", b"#!OML:ASF\n:FULLY-SPECIFIED\nnot amc\n")
-    third = _wtsj(store, "all-pairs", "--config", config, "--library", library, "--out", out)
-    assert third.returncode == 0, third.stderr
+    again = _wtsj(store, "all-pairs", "--config", config, "--library", library, "--out", out)
+    assert again.returncode == 0, again.stderr
+    assert "sequences: 2 ok, 0 new, 1 with errors" in again.stdout, again.stdout
     state = library_state(out).current
     assert state.loc["subjects/02/02_03", "version"] == 2
     assert state.loc["subjects/02/02_03", "status"] == "error"

@@ -27,6 +27,7 @@ import uuid
 from datetime import datetime, timezone
 from pathlib import Path
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -37,6 +38,10 @@ CURRENT_LINK = "current"
 POINTER = "current.json"
 VERSIONS = "_current"
 KEEP = 2  # versions kept: the current one and the one before it
+_EMPTY_CONNECTIONS = [("eps", pa.float64()), ("l", pa.int32()), ("delta", pa.float64()), ("seq_a", pa.string()),
+                      ("seq_b", pa.string()), ("a_start", pa.int32()), ("a_end", pa.int32()), ("b_start", pa.int32()),
+                      ("b_end", pa.int32()), ("score", pa.int32()), ("time_scale", pa.float64()),
+                      ("family", pa.int32()), ("representative", pa.bool_())]
 
 
 def answer_tables(out) -> tuple[pa.Table, pa.Table, str]:
@@ -52,32 +57,26 @@ def answer_tables(out) -> tuple[pa.Table, pa.Table, str]:
     (pyarrow.Table, pyarrow.Table, str)
         Connections of every parameter set, sequences, and the latest finished run's id.
     """
-    import pandas as pd
-
-    from jobs.results import library_connections, library_state, read_table, resolve_run
+    from jobs.results import library_connections_arrow, library_state, read_table, resolve_run
     from jobs.results_folder.runs_log import done_run_ids
     from jobs.results_folder.schemas import RUN_DONE
 
     runs = read_table(out, "runs", columns=["run_id", "status", "eps", "l", "delta", "started_at", "finished_at"])
     done_ids = done_run_ids(runs)
     done = runs[(runs.status == RUN_DONE) & runs.run_id.isin(list(done_ids))]
-    frames = []
+    tables = []
     for eps, l, delta in sorted({(float(r.eps), int(r.l), float(r.delta)) for r in done.itertuples()}):
-        params = resolve_run(out, eps, l, delta)
-        rows = library_connections(out, params)
-        rows.insert(0, "delta", params.delta)
-        rows.insert(0, "l", params.l)
-        rows.insert(0, "eps", params.eps)
-        frames.append(rows)
-    columns = ["eps", "l", "delta", "seq_a", "seq_b", "a_start", "a_end", "b_start", "b_end", "score", "time_scale",
-               "family", "representative"]
-    connections = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=columns)
-    connections = connections.sort_values(columns[:9], kind="stable", ignore_index=True)
+        rows = library_connections_arrow(out, resolve_run(out, eps, l, delta))
+        n = rows.num_rows
+        tables.append(rows.add_column(0, "delta", pa.array(np.full(n, delta)))
+                      .add_column(0, "l", pa.array(np.full(n, l, dtype=np.int32)))
+                      .add_column(0, "eps", pa.array(np.full(n, eps))))
+    connections = (pa.concat_tables(tables) if tables
+                   else pa.schema(_EMPTY_CONNECTIONS).empty_table())
     state = library_state(out).current.reset_index()
     latest = done.assign(order=done.finished_at.fillna(done.started_at)).sort_values(["order", "run_id"])
     as_of = str(latest.run_id.iloc[-1]) if len(latest) else ""
-    return (pa.Table.from_pandas(connections[columns], preserve_index=False),
-            pa.Table.from_pandas(state, preserve_index=False), as_of)
+    return connections, pa.Table.from_pandas(state, preserve_index=False), as_of
 
 
 def read_pointer(out) -> dict | None:
@@ -133,15 +132,16 @@ def publish_current(out) -> dict:
         for table_name, table in (("connections", connections), ("sequences", sequences)):
             path = staged / table_name / "part-0.parquet"
             path.parent.mkdir(parents=True)
-            pq.write_table(table, path, compression="zstd")
+            # Without Arrow's own schema in the file, every reader sees plain UTF-8 strings.
+            pq.write_table(table, path, compression="zstd", store_schema=False)
             files[table_name] = path
         pointer = {"format": "wtsj-current", "version": name, "as_of": as_of,
                    "written_at": datetime.now(timezone.utc).isoformat(),
                    "rows": {"connections": connections.num_rows, "sequences": sequences.num_rows}}
         if is_object_store(out):
-            _publish_object(out, name, files, pointer)
+            pointer = _publish_object(out, name, files, pointer)
         else:
-            _publish_local(parse_folder(out).absolute(), name, staged, pointer)
+            pointer = _publish_local(parse_folder(out).absolute(), name, staged, pointer)
     finally:
         shutil.rmtree(staged, ignore_errors=True)
     return pointer
@@ -172,7 +172,7 @@ def is_current(out) -> bool:
     return pointer is not None and pointer.get("as_of") == str(latest.run_id.iloc[-1])
 
 
-def _publish_local(out: Path, name: str, staged: Path, pointer: dict) -> None:
+def _publish_local(out: Path, name: str, staged: Path, pointer: dict) -> dict:
     versions = out / VERSIONS
     versions.mkdir(exist_ok=True)
     target = versions / name
@@ -189,6 +189,7 @@ def _publish_local(out: Path, name: str, staged: Path, pointer: dict) -> None:
     for old in versions.iterdir():
         if old.name not in kept:
             shutil.rmtree(old, ignore_errors=True)
+    return pointer
 
 
 def _previous_local(versions: Path, name: str) -> list[str]:
@@ -202,7 +203,7 @@ def _fsync_tree(folder: Path) -> None:
             os.fsync(handle.fileno())
 
 
-def _publish_object(out, name: str, files: dict, pointer: dict) -> None:
+def _publish_object(out, name: str, files: dict, pointer: dict) -> dict:
     settings = current_settings()
     bucket, _ = bucket_and_key(out)
     for table_name, path in files.items():
@@ -210,11 +211,13 @@ def _publish_object(out, name: str, files: dict, pointer: dict) -> None:
         s3.client(settings).upload_file(str(path), bucket, key)
     folders = {t: f"s3://{bucket}/{bucket_and_key(out, VERSIONS, name, t)[1]}" for t in files}
     old = read_pointer(out)
+    pointer = {**pointer, **folders}
     _, pointer_key = bucket_and_key(out, POINTER)
-    s3.put(settings, bucket, pointer_key, (json.dumps({**pointer, **folders}) + "\n").encode())
+    s3.put(settings, bucket, pointer_key, (json.dumps(pointer) + "\n").encode())
     kept = {name} | ({old["version"]} if old and KEEP > 1 else set())
     _, prefix = bucket_and_key(out, VERSIONS)
     stale = [item.key for item in s3.list_objects(settings, bucket, prefix + "/")
              if item.key[len(prefix) + 1:].split("/")[0] not in kept]
     if stale:
         s3.delete(settings, bucket, stale)
+    return pointer
