@@ -93,6 +93,21 @@ def test_conditional_puts_refuse_a_second_create_and_a_stale_replace(store):
     assert s3.get(settings, bucket, key) == (b"3", second)
 
 
+def test_delta_rs_creates_appends_and_reads_a_table_with_the_storage_options(store):
+    import pyarrow as pa
+    from deltalake import DeltaTable, write_deltalake
+
+    from jobs.runtime.storage import delta_location
+
+    uri, options = delta_location(_prefix(store, "delta"), "t")
+    assert uri.startswith("s3://") and options["conditional_put"] == "etag"
+    write_deltalake(uri, pa.table({"x": pa.array([1, 2], pa.int64())}), storage_options=options)
+    write_deltalake(uri, pa.table({"x": pa.array([3], pa.int64())}), mode="append", storage_options=options)
+    table = DeltaTable(uri, storage_options=options)
+    assert table.version() == 1
+    assert sorted(table.to_pyarrow_table(engine="datafusion").column("x").to_pylist()) == [1, 2, 3]
+
+
 def test_the_lease_on_s3_is_exclusive_renewed_released_and_taken_from_the_dead(store):
     out = _prefix(store, "lease")
     held = acquire(out, "run-a", timeout=60)
