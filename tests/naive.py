@@ -163,19 +163,39 @@ def naive_block_pairs_to_keep(P, Q, blocks_p, blocks_q, eps):
     return keep
 
 
-def naive_families(rows):
-    """Family ids by the definition: link every two connections whose P and Q intervals both
-    overlap by at least half the shorter interval; components numbered by first member."""
+def naive_families(rows, tolerance=30, every_frame=False):
+    """Family ids by the definition: link every two connections whose P intervals overlap, whose Q
+    intervals overlap, and whose straight lines (first frame pair to last) stay within
+    ``tolerance`` frames of each other, in Q over the common P range and in P over the common Q
+    range, in exact fractions; components numbered by first member.
+
+    The gap between two straight lines is linear along the range, so its largest value is at an
+    end of it: the lines are compared there, or at every frame of the ranges with
+    ``every_frame`` (slow; it checks that shortcut)."""
+    from fractions import Fraction
+
     rows = [tuple(int(v) for v in r) for r in rows]
 
-    def half_overlap(a0, a1, b0, b1):
-        common = min(a1, b1) - max(a0, b0) + 1
-        return 2 * common >= min(a1 - a0 + 1, b1 - b0 + 1)
+    def at(x0, x1, y0, y1, x):
+        return y0 + Fraction((x - x0) * (y1 - y0), max(x1 - x0, 1))
+
+    def points(lo, hi):
+        return range(lo, hi + 1) if every_frame else (lo, hi)
+
+    def linked(a, b):
+        p0, p1 = max(a[0], b[0]), min(a[1], b[1])
+        q0, q1 = max(a[2], b[2]), min(a[3], b[3])
+        if p0 > p1 or q0 > q1:
+            return False
+        return (all(abs(at(a[0], a[1], a[2], a[3], p) - at(b[0], b[1], b[2], b[3], p)) <= tolerance
+                    for p in points(p0, p1))
+                and all(abs(at(a[2], a[3], a[0], a[1], q) - at(b[2], b[3], b[0], b[1], q)) <= tolerance
+                        for q in points(q0, q1)))
 
     links = {i: set() for i in range(len(rows))}
     for i, a in enumerate(rows):
         for j, b in enumerate(rows):
-            if i != j and half_overlap(a[0], a[1], b[0], b[1]) and half_overlap(a[2], a[3], b[2], b[3]):
+            if i != j and linked(a, b):
                 links[i].add(j)
     family = [-1] * len(rows)
     next_id = 0
@@ -262,7 +282,7 @@ def naive_slerp_matrix(R0, R1, t):
 
 
 # -- transitions: families, representatives, best path, cut (docs/transitions.md) ----------------
-def naive_transition_families(rows):
+def naive_transition_families(rows, tolerance=30):
     """Family ids of one pair's connections, numbered the way the ``connections`` table stores them.
 
     Parameters
@@ -279,7 +299,7 @@ def naive_transition_families(rows):
     """
     rows = [tuple(int(v) for v in r) for r in rows]
     order = sorted(range(len(rows)), key=lambda k: (rows[k][0], rows[k][2], rows[k][1], rows[k][3]))
-    ids = naive_families([rows[k] for k in order])
+    ids = naive_families([rows[k] for k in order], tolerance)
     family = [0] * len(rows)
     for rank, k in enumerate(order):
         family[k] = ids[rank]

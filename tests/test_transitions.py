@@ -64,9 +64,40 @@ def interval_sets(draw):
     return rows
 
 
-@given(interval_sets())
-def test_families_are_the_components_of_the_half_overlap_rule(rows):
-    assert connection_families(rows).tolist() == naive_families(rows)
+@given(interval_sets(), st.integers(0, 25))
+def test_families_are_the_components_of_the_line_gap_rule(rows, tolerance):
+    assert connection_families(rows, tolerance).tolist() == naive_families(rows, tolerance)
+
+
+@given(interval_sets(), st.integers(0, 25))
+def test_comparing_the_lines_at_the_ends_of_the_common_ranges_is_comparing_them_everywhere(rows, tolerance):
+    assert naive_families(rows, tolerance) == naive_families(rows, tolerance, every_frame=True)
+
+
+@st.composite
+def parallel_streaks(draw):
+    """Adversarial: near-copies along a few parallel diagonals, some exactly ``gap`` apart."""
+    gap = draw(st.integers(1, 12))
+    rows = []
+    for _ in range(draw(st.integers(1, 10))):
+        lane = draw(st.integers(0, 3)) * gap
+        p0 = draw(st.integers(0, 20))
+        length = draw(st.integers(0, 25))
+        rows.append((p0, p0 + length, p0 + lane, p0 + lane + length + draw(st.integers(-2, 2)) * (length > 2)))
+    return rows, gap
+
+
+@given(parallel_streaks(), st.integers(0, 3))
+def test_streaks_exactly_the_tolerance_apart_link_and_one_frame_more_do_not(streaks, extra):
+    rows, gap = streaks
+    tolerance = max(0, gap - 1 + extra)
+    assert connection_families(rows, tolerance).tolist() == naive_families(rows, tolerance)
+
+
+def test_a_tolerance_is_a_whole_number_of_frames():
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="tolerance"):
+            connection_families([(0, 5, 0, 5)], bad)
 
 
 @given(interval_sets(), st.integers(0, 2**32 - 1))

@@ -15,13 +15,14 @@ from .maximal import maximal_connections
 from .resample import resample_frames
 from .stats import JoinStats
 from .summary import Summary, summarize
-from .transitions import best_cut, best_path, connection_families, family_representatives, pair_transitions
+from .transitions import (FAMILY_TOLERANCE_SECONDS, best_cut, best_path, connection_families, family_representatives,
+                          family_tolerance, pair_transitions)
 
 __all__ = [
     "Connection",
     "best_cut",
     "best_path",
-    "connection_families",
+    "connection_families", "FAMILY_TOLERANCE_SECONDS", "family_tolerance",
     "family_representatives",
     "pair_transitions",
     "candidate_regions",

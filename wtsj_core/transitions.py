@@ -1,15 +1,19 @@
 """From maximal connections to transitions: families of near-duplicates, the best path, the cut.
 
 A pair of real takes has many maximal l-connections that are near-copies of each other (shifted
-by a few frames). :func:`connection_families` groups them by a fixed rule:
+by a few frames), lying in a few bundles that a picture of the matching matrix shows apart (one
+gait cycle apart, say). :func:`connection_families` groups them by a fixed rule:
 
-    two connections are *linked* when their P intervals overlap by at least half of the shorter
-    of the two P intervals, and their Q intervals likewise; a *family* is a connected component
-    of the linked relation. Families are numbered 0, 1, ... in the order of their first member
-    in the input.
+    a connection's *line* is the straight line from its first frame pair to its last. Two
+    connections are *linked* when their P intervals overlap, their Q intervals overlap, and their
+    lines stay within ``tolerance`` frames of each other: in Q over the common P range and in P
+    over the common Q range (lines are straight, so it suffices to compare them at the ends of
+    the common ranges). A *family* is a connected component of the linked relation. Families are
+    numbered 0, 1, ... in the order of their first member in the input.
 
-The rule only reads the intervals, so it is deterministic and independent of the input order up
-to the numbering. :func:`family_representatives` picks one connection per family: the longest
+The default tolerance is :data:`FAMILY_TOLERANCE_SECONDS` (a quarter of a second, a small part of
+a gait cycle) at the library frame rate. The rule only reads the intervals and is decided in
+integers, so it is deterministic and independent of the input order up to the numbering. :func:`family_representatives` picks one connection per family: the longest
 (the highest score, then the most frames in both), then the one whose best path has the smallest
 mean frame distance, then the first.
 
@@ -36,14 +40,51 @@ def _find(parent, x):
     return x
 
 
-@numba.njit(cache=True, nogil=True)
-def _half_overlap(a0, a1, b0, b1):
-    common = min(a1, b1) - max(a0, b0) + 1
-    return 2 * common >= min(a1 - a0 + 1, b1 - b0 + 1)
+FAMILY_TOLERANCE_SECONDS = 0.25  # how far apart two connections' lines may be and still be one family
+
+
+def family_tolerance(frame_rate: float) -> int:
+    """The family tolerance in frames at ``frame_rate``: :data:`FAMILY_TOLERANCE_SECONDS`, at least 1.
+
+    Parameters
+    ----------
+    frame_rate : float
+        Frames per second of the library.
+
+    Returns
+    -------
+    int
+    """
+    return max(1, int(round(FAMILY_TOLERANCE_SECONDS * float(frame_rate))))
 
 
 @numba.njit(cache=True, nogil=True)
-def _family_roots(rows):
+def _line_gap_within(r0, r1, r2, r3, s0, s1, s2, s3, at, tolerance):
+    # |line_r(at) - line_s(at)| <= tolerance for lines x -> y through (r0, r2)..(r1, r3), in
+    # integers: y(x) * d = y0 * d + (x - x0) * (y1 - y0), d = max(x1 - x0, 1).
+    dr, ds = max(r1 - r0, 1), max(s1 - s0, 1)
+    nr = r2 * dr + (at - r0) * (r3 - r2)
+    ns = s2 * ds + (at - s0) * (s3 - s2)
+    return abs(nr * ds - ns * dr) <= tolerance * dr * ds
+
+
+@numba.njit(cache=True, nogil=True)
+def _linked(r, s, tolerance):
+    p0, p1 = max(r[0], s[0]), min(r[1], s[1])
+    q0, q1 = max(r[2], s[2]), min(r[3], s[3])
+    if p0 > p1 or q0 > q1:
+        return False
+    for p in (p0, p1):  # Q along the common P range
+        if not _line_gap_within(r[0], r[1], r[2], r[3], s[0], s[1], s[2], s[3], p, tolerance):
+            return False
+    for q in (q0, q1):  # P along the common Q range
+        if not _line_gap_within(r[2], r[3], r[0], r[1], s[2], s[3], s[0], s[1], q, tolerance):
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _family_roots(rows, tolerance):
     # Union-find over every linked pair, each root the smallest index of its component. Linked
     # connections overlap in P, so in p_start order each row is tested only against the rows that
     # start before its P interval ends.
@@ -56,8 +97,7 @@ def _family_roots(rows):
             j = order[t]
             if rows[j, 0] > rows[i, 1]:
                 break
-            if _half_overlap(rows[i, 0], rows[i, 1], rows[j, 0], rows[j, 1]) and \
-                    _half_overlap(rows[i, 2], rows[i, 3], rows[j, 2], rows[j, 3]):
+            if _linked(rows[i], rows[j], tolerance):
                 a, b = _find(parent, i), _find(parent, j)
                 if a != b:
                     parent[max(a, b)] = min(a, b)
@@ -67,13 +107,16 @@ def _family_roots(rows):
     return roots
 
 
-def connection_families(rows) -> np.ndarray:
+def connection_families(rows, tolerance: int | None = None) -> np.ndarray:
     """Family id of every connection of one pair (the rule in the module docstring).
 
     Parameters
     ----------
     rows : array_like
         ``(k, 4)`` ``(p_start, p_end, q_start, q_end)``, 0-based inclusive.
+    tolerance : int, optional
+        Frames two linked connections' lines may be apart (default: :func:`family_tolerance` at
+        120 fps, 30 frames).
 
     Returns
     -------
@@ -81,7 +124,15 @@ def connection_families(rows) -> np.ndarray:
         ``(k,)`` int64 family ids, 0 for the family of ``rows[0]``, then in order of first member.
     """
     rows = np.ascontiguousarray(np.asarray(rows, dtype=np.int64).reshape(-1, 4))
-    return _numbered(_family_roots(rows))
+    return _numbered(_family_roots(rows, _checked_tolerance(tolerance)))
+
+
+def _checked_tolerance(tolerance) -> int:
+    if tolerance is None:
+        return family_tolerance(120.0)
+    if isinstance(tolerance, bool) or int(tolerance) != tolerance or tolerance < 0:
+        raise ValueError(f"tolerance must be a whole number of frames >= 0, got {tolerance!r}")
+    return int(tolerance)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -142,7 +193,7 @@ def _chosen(families, n_families, top, mean_costs):
     return chosen
 
 
-def pair_transitions(P, Q, rows, eps: float) -> tuple[np.ndarray, np.ndarray]:
+def pair_transitions(P, Q, rows, eps: float, tolerance: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Transition families of one pair's connections and each family's representative.
 
     Parameters
@@ -153,6 +204,8 @@ def pair_transitions(P, Q, rows, eps: float) -> tuple[np.ndarray, np.ndarray]:
         ``(k, 4)`` its maximal connections, inside the sequences.
     eps : float
         The matching threshold they were found with.
+    tolerance : int, optional
+        The family tolerance in frames (see :func:`connection_families`).
 
     Returns
     -------
@@ -163,7 +216,7 @@ def pair_transitions(P, Q, rows, eps: float) -> tuple[np.ndarray, np.ndarray]:
         nothing where a family has one longest member.
     """
     rows = np.ascontiguousarray(np.asarray(rows, dtype=np.int64).reshape(-1, 4))
-    families = _numbered(_family_roots(rows))
+    families = _numbered(_family_roots(rows, _checked_tolerance(tolerance)))
     n_families = int(families.max()) + 1 if len(families) else 0
     top, tied = _longest_members(rows, families, n_families)
     mean_costs = np.zeros(len(rows))

@@ -42,7 +42,7 @@ def _features_of(out: str, seq_ids, versions: dict, runs) -> dict[str, np.ndarra
 
 
 def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str, groups: int, runs,
-               only_new: bool = False):
+               only_new: bool = False, family_tolerance: int = 30):
     """Enumerate, pre-test and join every grid candidate pair, one task per tile.
 
     Parameters
@@ -62,6 +62,9 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
         Runs whose ``sequences`` rows count (the done runs and this one).
     only_new : bool
         Join only pairs with at least one new sequence (incremental runs).
+    family_tolerance : int
+        Frames two connections' lines may be apart in one family
+        (:func:`wtsj_core.family_tolerance` of the library frame rate).
 
     Returns
     -------
@@ -91,7 +94,7 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
             return
         chunks = list(chunks)  # bounded by a tile's pairs; tells which features the task needs
         grid_pairs = sum(len(found) for found in chunks)
-        results = _PairResults()
+        results = _PairResults(family_tolerance)
         names, name_versions = np.zeros(0, dtype=object), np.zeros(0, dtype=np.int32)
         if grid_pairs:
             ids = rows.seq_id.to_numpy(dtype=object)
@@ -138,7 +141,8 @@ def _tile_row(grid_pairs: int) -> pa.RecordBatch:
 class _PairResults:
     """The PAIR_RESULTS rows of one task, kept as column arrays until the task ends."""
 
-    def __init__(self):
+    def __init__(self, tolerance: int):
+        self.tolerance = tolerance  # the family tolerance in frames
         self.pairs = 0
         self._keys: list[tuple] = []  # (a, b, refined, rows of the pair, found any)
         self._rows: list[np.ndarray] = []
@@ -150,7 +154,7 @@ class _PairResults:
         its maximal connections (possibly none)."""
         self.pairs += 1
         if len(rows):
-            families, representative = pair_transitions(P, Q, rows, eps)
+            families, representative = pair_transitions(P, Q, rows, eps, self.tolerance)
             score, time_scale = score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
             self._rows.append(rows)
             self._extra.append(np.stack([score, families, representative], axis=1).astype(np.int64))

@@ -34,6 +34,7 @@ from jobs.results_folder.folder_format import claim_folder
 from jobs.results_folder.lease import Lease, LeaseBusy, acquire
 from jobs.results_folder.runs_log import current_versions, dead_runs, done_run_ids
 from jobs.runtime.storage import is_object_store
+from wtsj_core import family_tolerance
 from jobs.results_folder.schemas import (BLOCKS, JOINED, SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED,
                                          column_names)
 
@@ -484,7 +485,8 @@ def _filter_and_join_step(run: _Run, library: _Library, cells, partitions: int):
         incremental = len(library.new_ids) < len(library.versions)
         groups = tile_groups(partitions, len(library.versions))
         results = run.cache.persist(join_tiles(cells, run.out, j.eps, j.l, j.delta, j.method, groups,
-                                               library.valid_runs, only_new=incremental))
+                                               library.valid_runs, only_new=incremental,
+                                               family_tolerance=family_tolerance(run.config.ingest.frame_rate)))
         first_row = F.col("pair_row").cast("long")
         counts = results.agg(
             F.sum("grid_pairs").alias("grid"), F.sum(first_row).alias("passed"),
