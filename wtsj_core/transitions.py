@@ -69,18 +69,16 @@ def _line_gap_within(r0, r1, r2, r3, s0, s1, s2, s3, at, tolerance):
 
 
 @numba.njit(cache=True, nogil=True)
-def _linked(r, s, tolerance):
-    p0, p1 = max(r[0], s[0]), min(r[1], s[1])
-    q0, q1 = max(r[2], s[2]), min(r[3], s[3])
+def _linked(r0, r1, r2, r3, s0, s1, s2, s3, tolerance):
+    p0, p1 = max(r0, s0), min(r1, s1)
+    q0, q1 = max(r2, s2), min(r3, s3)
     if p0 > p1 or q0 > q1:
         return False
-    for p in (p0, p1):  # Q along the common P range
-        if not _line_gap_within(r[0], r[1], r[2], r[3], s[0], s[1], s[2], s[3], p, tolerance):
-            return False
-    for q in (q0, q1):  # P along the common Q range
-        if not _line_gap_within(r[2], r[3], r[0], r[1], s[2], s[3], s[0], s[1], q, tolerance):
-            return False
-    return True
+    # Q along the common P range, then P along the common Q range, at both ends of each.
+    return (_line_gap_within(r0, r1, r2, r3, s0, s1, s2, s3, p0, tolerance)
+            and _line_gap_within(r0, r1, r2, r3, s0, s1, s2, s3, p1, tolerance)
+            and _line_gap_within(r2, r3, r0, r1, s2, s3, s0, s1, q0, tolerance)
+            and _line_gap_within(r2, r3, r0, r1, s2, s3, s0, s1, q1, tolerance))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -88,19 +86,22 @@ def _family_roots(rows, tolerance):
     # Union-find over every linked pair, each root the smallest index of its component. Linked
     # connections overlap in P, so in p_start order each row is tested only against the rows that
     # start before its P interval ends.
+    # Two rows already in one component need no test (most pairs, inside a bundle).
     k = rows.shape[0]
     parent = np.arange(k)
     order = np.argsort(rows[:, 0], kind="mergesort")
     for s in range(k):
         i = order[s]
+        r0, r1, r2, r3 = rows[i, 0], rows[i, 1], rows[i, 2], rows[i, 3]
+        a = _find(parent, i)
         for t in range(s + 1, k):
             j = order[t]
-            if rows[j, 0] > rows[i, 1]:
+            if rows[j, 0] > r1:
                 break
-            if _linked(rows[i], rows[j], tolerance):
-                a, b = _find(parent, i), _find(parent, j)
-                if a != b:
-                    parent[max(a, b)] = min(a, b)
+            b = _find(parent, j)
+            if a != b and _linked(r0, r1, r2, r3, rows[j, 0], rows[j, 1], rows[j, 2], rows[j, 3], tolerance):
+                parent[max(a, b)] = min(a, b)
+                a = min(a, b)  # i's root now
     roots = np.empty(k, dtype=np.int64)
     for i in range(k):
         roots[i] = _find(parent, i)
