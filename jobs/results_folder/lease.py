@@ -27,7 +27,6 @@ from __future__ import annotations
 import json
 import os
 import socket
-import threading
 import time
 import uuid
 from datetime import datetime, timezone
@@ -35,8 +34,8 @@ from pathlib import Path
 
 from jobs.runtime.storage import is_object_store, local_folder
 
-from .lease_holder import (LEASE_FILE, SEEN_FOLDER, Holder, LeaseBusy, LeaseLost, boot_id, holder_process_gone,
-                           parse_info, this_process)
+from .lease_holder import (LEASE_FILE, SEEN_FOLDER, HeldLease, Holder, LeaseBusy, LeaseLost, boot_id,
+                           holder_process_gone, parse_info, this_process)
 
 __all__ = ["LEASE_FILE", "Holder", "Lease", "LeaseBusy", "LeaseLost", "acquire", "judge", "read_holder"]
 
@@ -158,7 +157,7 @@ def read_holder(out, own_timeout: float = float("inf")) -> Holder | None:
     return None if judged is None else judged[0]
 
 
-class Lease:
+class Lease(HeldLease):
     """A held lease on a results folder; renew it with :meth:`start_renewing`, end it with :meth:`release`.
 
     Use :func:`acquire` to get one.
@@ -166,12 +165,7 @@ class Lease:
 
     def __init__(self, out, run_id: str, timeout: float, broke: Holder | None):
         self.path = local_folder(out) / LEASE_FILE
-        self.run_id = run_id
-        self.timeout = float(timeout)
-        self.broke = broke  # the dead run's lease this one replaced, if any
-        self._lost = threading.Event()
-        self._stop = threading.Event()
-        self._thread = None
+        super().__init__(self.path.parent, run_id, timeout, broke)
 
     def _owned(self) -> bool:
         info = read_info(self.path)
@@ -189,43 +183,12 @@ class Lease:
         except FileNotFoundError:
             self._lost.set()
 
-    def start_renewing(self) -> "Lease":
-        """Renew every ``timeout / 5`` seconds from a daemon thread until :meth:`release`."""
-        interval = max(0.05, self.timeout / 5.0)
-
-        def loop():
-            while not self._stop.wait(interval):
-                self.renew()
-
-        self._thread = threading.Thread(target=loop, name=f"lease-{self.run_id}", daemon=True)
-        self._thread.start()
-        return self
-
-    def check(self) -> None:
-        """Raise :class:`LeaseLost` if another run broke this lease."""
-        if self._lost.is_set() or not self._owned():
-            self._lost.set()
-            raise LeaseLost(
-                f"run {self.run_id} lost the lease on {self.path.parent}: another run took it for dead "
-                f"(no renewal seen for {self.timeout:g} s); it stopped before committing more, and the next "
-                f"run rolls it back")
-
-    def release(self) -> None:
-        """Stop renewing and give the lease up (only if this run still holds it)."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=5)
+    def _give_up(self) -> None:
         if self._owned():
             try:
                 self.path.unlink()
             except FileNotFoundError:
                 pass
-
-    def __enter__(self) -> "Lease":
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        self.release()
 
 
 def acquire(out, run_id: str, timeout: float, wait: float = 0.0, poll: float = 1.0) -> Lease:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import socket
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -111,3 +112,75 @@ def holder_process_gone(info: dict) -> bool:
         return False  # another host, boot or namespace: its processes are not visible from here
     start = _process_start(info["pid"])
     return start is None or (start != "unknown" and info.get("pid_start") not in (None, start))
+
+
+class HeldLease:
+    """What a held lease of either kind does the same way: renewing from a thread, the check, the end.
+
+    A kind supplies :meth:`renew` (one renewal, setting ``_lost`` when another run took the lease),
+    :meth:`_owned` (whether the stored lease still names this run) and :meth:`_give_up` (ending
+    it, called once renewing has stopped).
+
+    Attributes
+    ----------
+    where : str or Path
+        The results folder.
+    run_id : str
+    timeout : float
+        This run's timeout, recorded in the lease.
+    broke : Holder or None
+        The dead run's lease this one replaced, if any.
+    """
+
+    def __init__(self, where, run_id: str, timeout: float, broke: Holder | None):
+        self.where = where
+        self.run_id = run_id
+        self.timeout = float(timeout)
+        self.broke = broke
+        self._lost = threading.Event()
+        self._stop = threading.Event()
+        self._thread = None
+
+    def renew(self) -> None:
+        """One renewal; marks the lease lost if another run took it."""
+        raise NotImplementedError
+
+    def _owned(self) -> bool:
+        raise NotImplementedError
+
+    def _give_up(self) -> None:
+        raise NotImplementedError
+
+    def start_renewing(self) -> "HeldLease":
+        """Renew every ``timeout / 5`` seconds from a daemon thread until :meth:`release`."""
+        interval = max(0.05, self.timeout / 5.0)
+
+        def loop():
+            while not self._stop.wait(interval):
+                self.renew()
+
+        self._thread = threading.Thread(target=loop, name=f"lease-{self.run_id}", daemon=True)
+        self._thread.start()
+        return self
+
+    def check(self) -> None:
+        """Raise :class:`LeaseLost` if another run took this lease for dead."""
+        if self._lost.is_set() or not self._owned():
+            self._lost.set()
+            raise LeaseLost(
+                f"run {self.run_id} lost the lease on {self.where}: another run took it for dead "
+                f"(no renewal seen for {self.timeout:g} s); it stopped before committing more, and the next "
+                f"run rolls it back")
+
+    def release(self) -> None:
+        """Stop renewing and give the lease up (only if this run still holds it)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+        self._give_up()
+
+    def __enter__(self) -> "HeldLease":
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.release()

@@ -29,8 +29,8 @@ from datetime import datetime, timezone
 from jobs.runtime import s3
 from jobs.runtime.storage import bucket_and_key, current_settings
 
-from .lease_holder import (LEASE_FILE, SEEN_FOLDER, Holder, LeaseBusy, LeaseLost, boot_id, holder_process_gone, parse_info,
-                    this_process)
+from .lease_holder import (LEASE_FILE, SEEN_FOLDER, HeldLease, Holder, LeaseBusy, boot_id, holder_process_gone,
+                           parse_info, this_process)
 
 _RELEASED = "released"
 
@@ -124,20 +124,14 @@ def judge(out, own_timeout: float) -> tuple[Holder, str] | None:
     return Holder(info["run_id"], str(info.get("host")), info["pid"], timeout, unchanged, dead, reason), etag
 
 
-class ObjectLease:
+class ObjectLease(HeldLease):
     """A held lease on an S3 results folder; the same interface as :class:`jobs.results_folder.lease.Lease`."""
 
     def __init__(self, out, run_id: str, timeout: float, broke: Holder | None, etag: str, info: dict):
-        self.where = out
-        self.run_id = run_id
-        self.timeout = float(timeout)
-        self.broke = broke
+        super().__init__(out, run_id, timeout, broke)
         self._etag = etag
         self._info = info
         self._guard = threading.Lock()
-        self._lost = threading.Event()
-        self._stop = threading.Event()
-        self._thread = None
 
     def _write(self, body: dict) -> str | None:
         bucket, key = bucket_and_key(self.where, LEASE_FILE)
@@ -158,18 +152,6 @@ class ObjectLease:
             else:
                 self._etag = etag
 
-    def start_renewing(self) -> "ObjectLease":
-        """Renew every ``timeout / 5`` seconds from a daemon thread until :meth:`release`."""
-        interval = max(0.05, self.timeout / 5.0)
-
-        def loop():
-            while not self._stop.wait(interval):
-                self.renew()
-
-        self._thread = threading.Thread(target=loop, name=f"lease-{self.run_id}", daemon=True)
-        self._thread.start()
-        return self
-
     def _owned(self) -> bool:
         looked = _look(self.where)
         if looked is None or _is_released(looked[1]):
@@ -177,32 +159,13 @@ class ObjectLease:
         info = parse_info(looked[1]) if looked[1] is not None else None
         return info is not None and info["run_id"] == self.run_id
 
-    def check(self) -> None:
-        """Raise :class:`~jobs.results_folder.lease.LeaseLost` if another run took this lease."""
-        if self._lost.is_set() or not self._owned():
-            self._lost.set()
-            raise LeaseLost(
-                f"run {self.run_id} lost the lease on {self.where}: another run took it for dead "
-                f"(no renewal seen for {self.timeout:g} s); it stopped before committing more, and the next "
-                f"run rolls it back")
-
-    def release(self) -> None:
-        """Stop renewing and give the lease up (only if this run still holds it)."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(timeout=5)
+    def _give_up(self) -> None:
         with self._guard:
             if not self._lost.is_set():
                 try:
                     self._write({_RELEASED: True, "run_id": self.run_id})
                 except s3.StoreError:
                     pass  # the lease then ends as a dead one does: after its timeout
-
-    def __enter__(self) -> "ObjectLease":
-        return self
-
-    def __exit__(self, *exc_info) -> None:
-        self.release()
 
 
 def acquire(out, run_id: str, timeout: float, wait: float = 0.0, poll: float = 1.0) -> ObjectLease:
