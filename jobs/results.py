@@ -26,7 +26,7 @@ import pandas as pd
 from jobs.results_folder.folder_format import FolderFormatError, check_folder
 from jobs.results_folder.runs_log import current_versions, done_run_ids
 from jobs.runtime import s3
-from jobs.runtime.storage import (bucket_and_key, current_settings, delta_location, is_object_store, parse_folder)
+from jobs.runtime.storage import current_settings, delta_location, is_object_store, listing_prefix, parse_folder
 from jobs.results_folder.schemas import RUN_ABORTED, RUN_DONE, STATUS_OK, STATUS_REMOVED
 from wtsj_core import score_and_time_scale
 
@@ -170,8 +170,7 @@ def has_table(out, name: str) -> bool:
     no commit: no table yet.
     """
     if is_object_store(out):
-        bucket, key = bucket_and_key(out, name, "_delta_log")
-        listed = s3.list_objects(current_settings(), bucket, key + "/", limit=100)
+        listed = s3.list_objects(current_settings(), *listing_prefix(out, name, "_delta_log"), limit=100)
         return any(item.key.endswith((".json", "_last_checkpoint")) for item in listed)
     log = parse_folder(out) / name / "_delta_log"
     return log.is_dir() and any(log.glob("*.json"))

@@ -32,7 +32,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from jobs.runtime import s3
-from jobs.runtime.storage import bucket_and_key, current_settings, is_object_store, parse_folder
+from jobs.runtime.storage import bucket_and_key, current_settings, is_object_store, listing_prefix, parse_folder
 
 CURRENT_LINK = "current"
 POINTER = "current.json"
@@ -57,13 +57,9 @@ def answer_tables(out) -> tuple[pa.Table, pa.Table, str]:
     (pyarrow.Table, pyarrow.Table, str)
         Connections of every parameter set, sequences, and the latest finished run's id.
     """
-    from jobs.results import library_connections_arrow, library_state, read_table, resolve_run
-    from jobs.results_folder.runs_log import done_run_ids
-    from jobs.results_folder.schemas import RUN_DONE
+    from jobs.results import library_connections_arrow, library_state, resolve_run
 
-    runs = read_table(out, "runs", columns=["run_id", "status", "eps", "l", "delta", "started_at", "finished_at"])
-    done_ids = done_run_ids(runs)
-    done = runs[(runs.status == RUN_DONE) & runs.run_id.isin(list(done_ids))]
+    done, as_of = _finished_runs(out)
     tables = []
     for eps, l, delta in sorted({(float(r.eps), int(r.l), float(r.delta)) for r in done.itertuples()}):
         rows = library_connections_arrow(out, resolve_run(out, eps, l, delta))
@@ -74,8 +70,6 @@ def answer_tables(out) -> tuple[pa.Table, pa.Table, str]:
     connections = (pa.concat_tables(tables) if tables
                    else pa.schema(_EMPTY_CONNECTIONS).empty_table())
     state = library_state(out).current.reset_index()
-    latest = done.assign(order=done.finished_at.fillna(done.started_at)).sort_values(["order", "run_id"])
-    as_of = str(latest.run_id.iloc[-1]) if len(latest) else ""
     return connections, pa.Table.from_pandas(state, preserve_index=False), as_of
 
 
@@ -158,18 +152,25 @@ def is_current(out) -> bool:
     -------
     bool
     """
+    _, as_of = _finished_runs(out)
+    if not as_of:
+        return True
+    pointer = read_pointer(out)
+    return pointer is not None and pointer.get("as_of") == as_of
+
+
+def _finished_runs(out):
+    # The done runs (a done row, no aborted row) and the latest of them, as the readers order them.
     from jobs.results import read_table
     from jobs.results_folder.runs_log import done_run_ids
     from jobs.results_folder.schemas import RUN_DONE
 
-    pointer = read_pointer(out)
-    runs = read_table(out, "runs", columns=["run_id", "status", "started_at", "finished_at"])
-    done_ids = done_run_ids(runs)
-    done = runs[(runs.status == RUN_DONE) & runs.run_id.isin(list(done_ids))]
+    runs = read_table(out, "runs", columns=["run_id", "status", "eps", "l", "delta", "started_at", "finished_at"])
+    done = runs[(runs.status == RUN_DONE) & runs.run_id.isin(list(done_run_ids(runs)))]
     if done.empty:
-        return True
+        return done, ""
     latest = done.assign(order=done.finished_at.fillna(done.started_at)).sort_values(["order", "run_id"])
-    return pointer is not None and pointer.get("as_of") == str(latest.run_id.iloc[-1])
+    return done, str(latest.run_id.iloc[-1])
 
 
 def _publish_local(out: Path, name: str, staged: Path, pointer: dict) -> dict:
@@ -215,9 +216,9 @@ def _publish_object(out, name: str, files: dict, pointer: dict) -> dict:
     _, pointer_key = bucket_and_key(out, POINTER)
     s3.put(settings, bucket, pointer_key, (json.dumps(pointer) + "\n").encode())
     kept = {name} | ({old["version"]} if old and KEEP > 1 else set())
-    _, prefix = bucket_and_key(out, VERSIONS)
-    stale = [item.key for item in s3.list_objects(settings, bucket, prefix + "/")
-             if item.key[len(prefix) + 1:].split("/")[0] not in kept]
+    _, prefix = listing_prefix(out, VERSIONS)
+    stale = [item.key for item in s3.list_objects(settings, bucket, prefix)
+             if item.key[len(prefix):].split("/")[0] not in kept]
     if stale:
         s3.delete(settings, bucket, stale)
     return pointer

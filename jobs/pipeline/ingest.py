@@ -9,7 +9,7 @@ import pandas as pd
 
 from jobs.runtime.config import IngestConfig
 from jobs.runtime import s3
-from jobs.runtime.storage import bucket_and_key, current_settings, is_object_store, use_settings
+from jobs.runtime.storage import bucket_and_key, current_settings, is_object_store, listing_prefix, use_settings
 from jobs.results_folder.file_identity import (FileIdentity, file_stat, object_stat, recording_files,
                                                recording_identity)
 from jobs.results_folder.schemas import SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED, column_names
@@ -91,7 +91,7 @@ def object_library(library: str) -> dict[str, tuple[str, tuple[int, int]]]:
     from wtsj_core.mocap import MOTION_SUFFIXES, sequence_ids
 
     bucket, prefix = bucket_and_key(library)
-    listed = s3.list_objects(current_settings(), bucket, f"{prefix}/" if prefix else "")
+    listed = s3.list_objects(current_settings(), *listing_prefix(library))
     if not listed:
         raise FileNotFoundError(f"motion library not found: nothing is stored under {library}/")
     root = PurePosixPath("/", prefix)
@@ -161,16 +161,15 @@ def _load_object_sequence(seq_id, version, subject, source, run_id, settings) ->
             target = Path(folder) / str(k) / uri.rsplit("/", 1)[-1]
             target.parent.mkdir()
             try:
-                found = None if failure else s3.get(current_settings(), *bucket_and_key(uri))
-                head = None if found is None else s3.head(current_settings(), *bucket_and_key(uri))
+                found = None if failure else s3.get_object(current_settings(), *bucket_and_key(uri))
             except s3.StoreError as exc:
                 found, failure = None, str(exc)
-            if found is None or head is None:
+            if found is None:
                 identity.append(FileIdentity(uri, -1, -1, None))
                 failure = failure or f"{uri}: no such object"
                 continue
             target.write_bytes(found[0])
-            size, mtime_ns = object_stat(head[0])
+            size, mtime_ns = object_stat(found[1])
             identity.append(FileIdentity(uri, size, mtime_ns, hashlib.sha256(found[0]).hexdigest()))
             local.append(str(target))
         row = _parse_sequence(seq_id, version, subject, source, run_id, settings, files, tuple(identity),

@@ -11,7 +11,7 @@ import os
 import uuid
 
 from jobs.runtime import s3
-from jobs.runtime.storage import bucket_and_key, current_settings, is_object_store, local_folder
+from jobs.runtime.storage import bucket_and_key, current_settings, is_object_store, listing_prefix, local_folder
 
 FORMAT_NAME = "wtsj-results"
 FORMAT_VERSION = 6  # 6: sequence ids are library-relative paths without suffix
@@ -59,7 +59,7 @@ def _object_marker(out) -> str:
     bucket, key = bucket_and_key(out, MARKER)
     found = s3.get(current_settings(), bucket, key)
     if found is None:
-        listed = s3.list_objects(current_settings(), bucket, _listing_prefix(out), limit=5)
+        listed = s3.list_objects(current_settings(), *listing_prefix(out), limit=5)
         names = [item.key.rsplit("/", 1)[-1] for item in listed]
         raise FolderFormatError(f"{out} is not a results folder of wtsj all-pairs (no {MARKER}; it holds "
                                 f"{', '.join(names) or 'nothing'})")
@@ -115,7 +115,7 @@ def _claim_object_folder(out) -> None:
     settings = current_settings()
     bucket, key = bucket_and_key(out, MARKER)
     if s3.get(settings, bucket, key) is None:
-        prefix = _listing_prefix(out)
+        _, prefix = listing_prefix(out)
         listed = s3.list_objects(settings, bucket, prefix, limit=6)
         foreign = sorted({item.key[len(prefix):].split("/")[0] for item in listed})
         foreign = [name for name in foreign if name not in _CLAIMABLE]
@@ -126,8 +126,3 @@ def _claim_object_folder(out) -> None:
         body = (json.dumps({"format": FORMAT_NAME, "version": FORMAT_VERSION}) + "\n").encode()
         s3.put(settings, bucket, key, body, if_none_match=True)  # one of racing first runs writes it
     check_folder(out)
-
-
-def _listing_prefix(out) -> str:
-    key = bucket_and_key(out)[1]
-    return f"{key}/" if key else ""

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from jobs.runtime.s3 import S3Settings
-from jobs.runtime.storage import is_object_store, parse_folder
+from jobs.runtime.storage import is_object_store, parse_folder, settings_with_environment
 from wtsj_core.join import METHODS
 from wtsj_core.mocap import BODY_POINTS, UP_AXES, check_frame_rate
 from wtsj_core.validation import check_delta, check_eps, check_l
@@ -327,9 +327,5 @@ def _storage(flat: dict) -> S3Settings:
     endpoint = flat["endpoint"].strip()
     if endpoint and not endpoint.startswith(("http://", "https://")):
         raise ConfigError(f"storage.endpoint must be an http:// or https:// URL, got {endpoint!r}")
-    import os
-
     # An empty endpoint or region: the environment's (AWS_ENDPOINT_URL, AWS_REGION), else Amazon S3's.
-    endpoint = endpoint or os.environ.get("AWS_ENDPOINT_URL_S3") or os.environ.get("AWS_ENDPOINT_URL") or None
-    region = flat["region"].strip() or os.environ.get("AWS_REGION") or os.environ.get("AWS_DEFAULT_REGION") or None
-    return S3Settings(endpoint.rstrip("/") if endpoint else None, region, bool(flat["path_style"]))
+    return settings_with_environment(endpoint, flat["region"].strip(), bool(flat["path_style"]))

@@ -121,17 +121,30 @@ def get(settings: S3Settings, bucket: str, key: str) -> tuple[bytes, str] | None
     (bytes, str) or None
         Its content and ETag; None if there is no such object.
     """
+    found = get_object(settings, bucket, key)
+    return None if found is None else (found[0], found[1].etag)
+
+
+def get_object(settings: S3Settings, bucket: str, key: str) -> tuple[bytes, ObjectInfo] | None:
+    """Read one object with what the answer says of it (one GET, no HEAD).
+
+    Returns
+    -------
+    (bytes, ObjectInfo) or None
+        Its content, and its key, size, ETag and ``Last-Modified``; None if there is no such object.
+    """
     from botocore.exceptions import BotoCoreError, ClientError
 
     try:
         answer = client(settings).get_object(Bucket=bucket, Key=key)
-        return answer["Body"].read(), answer["ETag"]
+        data = answer["Body"].read()
     except ClientError as exc:
         if _code(exc) in ("NoSuchKey", "404") or _status(exc) == 404:
             return None
         raise _failed("GET", bucket, key, exc) from None
     except BotoCoreError as exc:
         raise _failed("GET", bucket, key, exc) from None
+    return data, ObjectInfo(key, len(data), answer["ETag"], answer["LastModified"])
 
 
 def head(settings: S3Settings, bucket: str, key: str) -> tuple[ObjectInfo, datetime] | None:

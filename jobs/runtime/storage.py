@@ -55,11 +55,30 @@ def current_settings() -> S3Settings:
         path-style access when an endpoint is given.
     """
     installed = _settings["current"]
-    if installed is not None:
-        return installed
-    endpoint = os.environ.get("AWS_ENDPOINT_URL_S3") or os.environ.get("AWS_ENDPOINT_URL") or None
-    region = os.environ.get("AWS_REGION") or os.environ.get("AWS_DEFAULT_REGION") or None
-    return S3Settings(endpoint, region, path_style=endpoint is not None)
+    return installed if installed is not None else settings_with_environment()
+
+
+def settings_with_environment(endpoint: str | None = None, region: str | None = None,
+                              path_style: bool | None = None) -> S3Settings:
+    """S3 settings whose empty values come from the environment, as the AWS tools read it.
+
+    Parameters
+    ----------
+    endpoint, region : str, optional
+        Given values; empty or None: ``AWS_ENDPOINT_URL_S3`` / ``AWS_ENDPOINT_URL`` and
+        ``AWS_REGION`` / ``AWS_DEFAULT_REGION`` (None where those are unset too).
+    path_style : bool, optional
+        None: path-style exactly when there is an endpoint.
+
+    Returns
+    -------
+    S3Settings
+        The endpoint without a trailing slash.
+    """
+    endpoint = endpoint or os.environ.get("AWS_ENDPOINT_URL_S3") or os.environ.get("AWS_ENDPOINT_URL") or None
+    region = region or os.environ.get("AWS_REGION") or os.environ.get("AWS_DEFAULT_REGION") or None
+    endpoint = endpoint.rstrip("/") if endpoint else None
+    return S3Settings(endpoint, region, endpoint is not None if path_style is None else bool(path_style))
 
 
 def is_object_store(location) -> bool:
@@ -153,6 +172,25 @@ def bucket_and_key(location, *names: str) -> tuple[str, str]:
     parsed = urlparse(str(parse_folder(location)))
     parts = [parsed.path.strip("/"), *(n.strip("/") for n in names)]
     return parsed.netloc, "/".join(p for p in parts if p)
+
+
+def listing_prefix(location, *names: str) -> tuple[str, str]:
+    """The bucket, and the key prefix that lists everything under ``location/names...`` on S3.
+
+    Parameters
+    ----------
+    location : str
+        An S3 folder.
+    *names : str
+        Path parts below it.
+
+    Returns
+    -------
+    (str, str)
+        The prefix ends in ``/``, or is empty for a bucket's root.
+    """
+    bucket, key = bucket_and_key(location, *names)
+    return bucket, f"{key}/" if key else ""
 
 
 def child(location, *names: str) -> Path | str:
