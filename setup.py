@@ -18,10 +18,14 @@ INSTALL_REQUIRES = [
     "pandas==2.3.3",
     "deltalake==1.7.0",
     "boto3==1.45.1",
+    "Jinja2==3.1.6",
+    "MarkupSafe==3.0.4",
+    "scipy==1.17.1",
 ]
 # Used by the tests and the README's query examples, not by the package.
 EXTRAS_REQUIRE = {"test": ["pytest==9.2.0", "hypothesis==6.173.2", "duckdb==2.0.1", "nbclient==0.11.0",
-                           "ipykernel==7.4.0", "bvhio==1.5.4", "networkx==3.6.1", "moto[server]==5.2.7"]}
+                           "ipykernel==7.4.0", "bvhio==1.5.4", "networkx==3.6.1", "moto[server]==5.2.7",
+                           "selenium==4.50.0"]}
 
 
 
@@ -43,7 +47,8 @@ setup(
     long_description_content_type="text/markdown",
     python_requires=">=3.11,<3.12",
     packages=find_packages(include=["wtsj_core", "wtsj_core.*", "jobs", "jobs.*"]),
-    package_data={"jobs.runtime": ["log4j2.properties"]},
+    package_data={"jobs.runtime": ["log4j2.properties"],
+                  "jobs.report": ["templates/*.html", "static/*.js", "static/*.css"]},
     install_requires=INSTALL_REQUIRES,
     extras_require=EXTRAS_REQUIRE,
     entry_points={"console_scripts": ["wtsj=jobs.cli:run"]},

@@ -3,8 +3,8 @@
 
 Usage::
 
-    python3 tasks.py demo     # set up .venv, run the main job on the bundled sample library
-    python3 tasks.py test     # set up .venv, run the whole test suite
+    python3 tasks.py demo     # set up .venv, run the main job on the bundled sample library, write its report
+    python3 tasks.py test     # set up .venv (and Debian's headless Chromium), run the whole test suite
     python3 tasks.py setup    # only set up .venv (and compile the numba kernels)
 
 Only the Python standard library is used here, so it runs on a fresh machine with Python 3.11.
@@ -66,9 +66,35 @@ def compile_kernels(py: Path) -> None:
     stamp.write_text(digest.hexdigest())
 
 
+BROWSER_PACKAGES = ("chromium", "chromium-driver")  # Debian's: /usr/bin/chromium, /usr/bin/chromedriver
+
+
+def ensure_browser() -> None:
+    """Install Debian's Chromium and ChromeDriver for the report's browser tests, if missing."""
+    if Path("/usr/bin/chromium").exists() and Path("/usr/bin/chromedriver").exists():
+        return
+    sudo = [] if os.geteuid() == 0 else ["sudo"]
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
+    install = [*sudo, "apt-get", "install", "-y", "-q", *BROWSER_PACKAGES]
+    print("tasks.py: installing Debian's chromium and chromium-driver for the browser tests", flush=True)
+    if subprocess.call(install, env=env, stdout=subprocess.DEVNULL) != 0:
+        subprocess.run([*sudo, "apt-get", "update", "-q"], env=env, check=True, stdout=subprocess.DEVNULL)
+        subprocess.run(install, env=env, check=True, stdout=subprocess.DEVNULL)
+
+
 def run_demo(py: Path, extra: list[str]) -> int:
-    """Run the main job on the bundled sample library and print its summary."""
-    return subprocess.call([str(py), "-m", "jobs.cli", "demo", *extra], cwd=ROOT)
+    """Run the main job on the bundled sample library, print its summary, then write its report."""
+    code = subprocess.call([str(py), "-m", "jobs.cli", "demo", *extra], cwd=ROOT)
+    if code != 0:
+        return code
+    shared = []  # the demo's results folder and config, if given, are the report's too
+    for k, word in enumerate(extra):
+        for option in ("--out", "--config"):
+            if word == option and k + 1 < len(extra):
+                shared += [option, extra[k + 1]]
+            elif word.startswith(option + "="):
+                shared.append(word)
+    return subprocess.call([str(py), "-m", "jobs.cli", "report", "-o", str(ROOT / "report"), *shared], cwd=ROOT)
 
 
 def run_tests(py: Path, extra: list[str]) -> int:
@@ -89,6 +115,8 @@ def main(argv: list[str]) -> int:
     if argv[0] == "setup":
         return 0
     os.environ.setdefault("PYTHONHASHSEED", "0")
+    if argv[0] == "test":
+        ensure_browser()
     runner = run_demo if argv[0] == "demo" else run_tests
     return runner(py, argv[1:])
 

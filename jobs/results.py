@@ -27,7 +27,7 @@ from jobs.results_folder.folder_format import FolderFormatError, check_folder
 from jobs.results_folder.runs_log import current_versions, done_run_ids
 from jobs.runtime import s3
 from jobs.runtime.storage import current_settings, delta_location, is_object_store, listing_prefix, parse_folder
-from jobs.results_folder.schemas import RUN_ABORTED, RUN_DONE, STATUS_OK, STATUS_REMOVED
+from jobs.results_folder.schemas import RUN_ABORTED, RUN_DONE, RUN_STARTED, STATUS_OK, STATUS_REMOVED
 from wtsj_core import score_and_time_scale
 
 # Query-side connection rows: the query's interval, the other sequence's, score and time scale.
@@ -695,3 +695,30 @@ def library_connections_arrow(out, params: RunParams):
     rest = pa.Table.from_pandas(kept, schema=pa.schema([clean.schema.field(c) for c in columns]),
                                 preserve_index=False)
     return pa.concat_tables([clean, rest]).drop_columns(["ver_a", "ver_b"])
+
+
+# A run's rows in the log, from first to last word.
+_RUN_ORDER = {RUN_STARTED: 0, RUN_ABORTED: 1, RUN_DONE: 2}
+
+
+def run_table(out) -> pd.DataFrame:
+    """One row per run: its final state (``done``, ``aborted``, or ``started`` if it never ended).
+
+    Parameters
+    ----------
+    out : str or Path
+        Results folder.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns of the ``runs`` table, sorted by start time; ``status`` is the run's last word.
+    """
+    rows = read_table(out, "runs")
+    if rows.empty:
+        return rows
+    started = rows[rows.status == "started"].set_index("run_id").started_at
+    rows = rows.assign(rank=rows.status.map(_RUN_ORDER).fillna(-1))
+    final = rows.sort_values("rank", kind="stable").drop_duplicates("run_id", keep="last").set_index("run_id")
+    final["started_at"] = started.reindex(final.index).fillna(final.started_at)
+    return final.drop(columns="rank").sort_values("started_at", kind="stable").reset_index()

@@ -18,7 +18,7 @@ settings.register_profile(
 settings.load_profile("ci" if os.environ.get("CI") else "default")
 
 # Fixtures that start Spark (directly, or through a job run or the in-process CLI) or a server.
-_SPARK_FIXTURES = {"spark", "sample_results", "sample_expected", "cli", "s3_server"}
+_SPARK_FIXTURES = {"spark", "sample_results", "sample_expected", "cli", "s3_server", "walk_results", "browser"}
 
 
 def pytest_collection_modifyitems(config, items):
@@ -126,3 +126,49 @@ def spark():
     )
     yield session
     session.stop()
+
+
+# Four real Bandai ds2 walks at 30 fps (joined at 120 fps, so file frames differ from library
+# frames) that all connect with each other, and a BVH file with text after its frames, which the
+# job quarantines.
+REPORT_WALKS = ("dataset-2_walk-turn-right_youthful_014.bvh", "dataset-2_walk_youthful_007.bvh",
+                "dataset-2_walk_youthful_013.bvh", "dataset-2_walk_youthful_001.bvh")
+
+
+@pytest.fixture(scope="session")
+def walk_results(spark, tmp_path_factory) -> Path:
+    """The all-pairs job's results folder for :data:`REPORT_WALKS` and one broken BVH file."""
+    import tarfile
+
+    from jobs.pipeline.run import run_all_pairs
+
+    from .spark_helpers import job_config
+
+    root = tmp_path_factory.mktemp("walks")
+    library, out = root / "library", root / "out"
+    library.mkdir()
+    bvh = SHARED / "data" / "bvh"
+    found = 0
+    with tarfile.open(bvh / "bandai2.tar.xz") as archive:  # only these files, read from the shared archive
+        for member in archive:
+            name = member.name.rsplit("/", 1)[-1]
+            if name in REPORT_WALKS:
+                (library / name).write_bytes(archive.extractfile(member).read())
+                found += 1
+            if found == len(REPORT_WALKS):
+                break
+    assert found == len(REPORT_WALKS)
+    (library / "broken.bvh").write_bytes((bvh / "xia" / "old_13_000.bvh").read_bytes() + b"notes after the frames\n")
+    summary = run_all_pairs(spark, job_config(library, out))
+    assert summary.status == "done" and summary.connectable_pairs == 6
+    return out
+
+
+@pytest.fixture(scope="session")
+def browser():
+    """Debian's headless Chromium driven by Selenium through chromedriver (no network of its own)."""
+    from .browser import start_browser
+
+    driver = start_browser()
+    yield driver
+    driver.quit()

@@ -68,6 +68,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_splice_arguments(commands.add_parser(
         "splice", help="write a motion that plays A, then continues with B where they connect (BVH or AMC)"))
+    from jobs.cli.report import add_report_arguments
+
+    add_report_arguments(commands.add_parser(
+        "report", help="write a static browser report: library map, sequence tables, pairs, splice players"))
     return parser
 
 
@@ -167,7 +171,7 @@ def _stop_spark() -> None:
 
 def _dispatch(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
-    if args.command in ("query", "plot", "runs", "graph", "splice"):
+    if args.command in ("query", "plot", "runs", "graph", "splice", "report"):
         try:
             from jobs.runtime.storage import use_settings
 

@@ -9,11 +9,9 @@ import pandas as pd
 from jobs.cli.errors import failures, report_failure
 from jobs.cli.options import default_out
 from jobs.cli.options import add_config_option
+from jobs.results import run_table
 from jobs.runtime.storage import folder_argument
 from jobs.serving.text_table import format_table
-
-_ORDER = {"started": 0, "aborted": 1, "done": 2}
-
 
 def add_runs_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``wtsj runs`` options to a (sub)parser; its handler is :func:`run_runs`.
@@ -35,31 +33,6 @@ def add_runs_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--stages", action="store_true", help="list each run's stages (seconds, rows, shuffle)")
     parser.add_argument("--format", choices=("table", "json"), default="table", help="output format")
     parser.set_defaults(handler=run_runs)
-
-
-def run_table(out) -> pd.DataFrame:
-    """One row per run: its final state (``done``, ``aborted``, or ``started`` if it never ended).
-
-    Parameters
-    ----------
-    out : str or Path
-        Results folder.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Columns of the ``runs`` table, sorted by start time; ``status`` is the run's last word.
-    """
-    from jobs.results import read_table
-
-    rows = read_table(out, "runs")
-    if rows.empty:
-        return rows
-    started = rows[rows.status == "started"].set_index("run_id").started_at
-    rows = rows.assign(rank=rows.status.map(_ORDER).fillna(-1))
-    final = rows.sort_values("rank", kind="stable").drop_duplicates("run_id", keep="last").set_index("run_id")
-    final["started_at"] = started.reindex(final.index).fillna(final.started_at)
-    return final.drop(columns="rank").sort_values("started_at", kind="stable").reset_index()
 
 
 def run_runs(args) -> int:
@@ -105,7 +78,7 @@ def format_runs(runs: pd.DataFrame, fmt: str = "table", stages: bool = False) ->
     Parameters
     ----------
     runs : pandas.DataFrame
-        From :func:`run_table`.
+        From :func:`jobs.results.run_table`.
     fmt : {"table", "json"}
         Output format.
     stages : bool

@@ -17,6 +17,9 @@ import pandas as pd
 _MAX_LABELS = 40      # sequence names on the heat map's axes up to this many sequences
 _MAX_ANNOTATED = 12   # counts written in the heat map's cells up to this many sequences
 _MAX_HEAT_CELLS = 200  # larger libraries are drawn with counts summed over bins of sequences
+# Colours of transition families 0, 1, 2, ... (repeating); the browser report uses the same ones.
+FAMILY_COLORS = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf",
+                 "#bcbd22", "#7f7f7f")
 
 
 def _new_figure(width: float, height: float):
@@ -28,7 +31,8 @@ def _new_figure(width: float, height: float):
     return fig
 
 
-def pair_figure(A, B, eps: float, l: int, connections, names=("A", "B"), frame_rate: float | None = None):
+def pair_figure(A, B, eps: float, l: int, connections, names=("A", "B"), frame_rate: float | None = None,
+                families=None):
     """Draw the epsilon-matching matrix of ``A`` x ``B`` with candidate regions and connections.
 
     Parameters
@@ -45,6 +49,9 @@ def pair_figure(A, B, eps: float, l: int, connections, names=("A", "B"), frame_r
         Names of A and B for the axes.
     frame_rate : float, optional
         Frames per second: given, the axes are labelled in seconds (frame / rate) and ``l`` too.
+    families : array_like of int, optional
+        Each connection's transition family: given, connections are coloured by family
+        (:data:`FAMILY_COLORS`) instead of all red.
 
     Returns
     -------
@@ -71,9 +78,15 @@ def pair_figure(A, B, eps: float, l: int, connections, names=("A", "B"), frame_r
     ax.add_collection(PatchCollection(boxes, facecolor=(0.12, 0.47, 0.71, 0.12), edgecolor="tab:blue",
                                       linewidth=1.2, gid="regions"))
     segments = [[(q0, p0), (q1, p1)] for p0, p1, q0, q1 in conns]
-    ax.add_collection(LineCollection(segments, colors="tab:red", linewidths=1.6, alpha=0.8, gid="connections"))
-    if len(conns):
+    if families is None:
+        colors = ["tab:red"] * len(conns)
+    else:
+        colors = [FAMILY_COLORS[int(f) % len(FAMILY_COLORS)] for f in np.asarray(families).reshape(-1)]
+    ax.add_collection(LineCollection(segments, colors=colors, linewidths=1.6, alpha=0.8, gid="connections"))
+    if len(conns) and families is None:
         ax.plot(conns[:, 2], conns[:, 0], "o", color="tab:red", markersize=2.5)
+    elif len(conns):
+        ax.scatter(conns[:, 2], conns[:, 0], s=6, c=colors, zorder=3)
     ax.set_xlim(-0.5, n - 0.5)
     ax.set_ylim(-0.5, m - 0.5)
     length = f"l = {l}"
@@ -95,7 +108,8 @@ def pair_figure(A, B, eps: float, l: int, connections, names=("A", "B"), frame_r
     handles = [
         Patch(facecolor="black", label="node (frames within eps)"),
         Patch(facecolor=(0.12, 0.47, 0.71, 0.12), edgecolor="tab:blue", label="candidate region (filter)"),
-        Line2D([], [], color="tab:red", marker="o", markersize=3, label="maximal l-connection"),
+        Line2D([], [], color="tab:red", marker="o", markersize=3,
+               label="maximal l-connection" + (" (colour: family)" if families is not None else "")),
     ]
     fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize=8, frameon=False)
     return fig

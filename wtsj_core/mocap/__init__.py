@@ -9,7 +9,7 @@ Typical use::
 from .amc import CMU_FRAME_RATE, read_amc
 from .asf import read_asf
 from .body import body_unit
-from .bvh import read_bvh
+from .bvh import read_bvh, read_bvh_joint_names
 from .errors import MocapParseError
 from .features import FEATURE_DIM, FEATURE_NAMES, FEATURES, Feature, geometric_features, raw_features
 from .frame_rate import check_frame_rate, resample_motion, resampled_frame_count, source_frames
@@ -28,7 +28,7 @@ __all__ = [
     "read_channel_motion", "splice", "FEATURES", "FEATURE_DIM", "FEATURE_NAMES", "Feature",
     "MocapParseError", "Motion", "RIGS", "Recording", "RigError", "Root", "Skeleton", "UP_AXES", "Units", "body_unit",
     "check_frame_rate", "detect_up_axis", "find_skeleton", "geometric_features", "iter_library",
-    "load_features", "load_recording", "normalize_joint_name", "raw_features", "read_amc", "read_asf", "read_bvh",
+    "load_features", "load_recording", "normalize_joint_name", "raw_features", "read_amc", "read_asf", "read_bvh", "read_bvh_joint_names",
     "read_motion", "resample_motion", "resampled_frame_count", "resolve_body_points", "sequence_ids",
     "source_frames",
 ]

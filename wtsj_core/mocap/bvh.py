@@ -86,6 +86,35 @@ def read_bvh_channels(path: str | PathLike[str]) -> ChannelMotion:
     return ChannelMotion(rig, values, 1.0 / frame_time, str(path))
 
 
+def read_bvh_joint_names(path: str | PathLike[str]) -> tuple[str, ...]:
+    """The joint names of a BVH file's hierarchy, read without its frames.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A BVH file.
+
+    Returns
+    -------
+    tuple of str
+        Joint names in file order (end sites as ``<parent>_End``).
+
+    Raises
+    ------
+    MocapParseError
+        If the hierarchy does not parse or there is no MOTION line.
+    """
+    lines = []
+    with open(path, "rb") as handle:
+        for raw in handle:
+            line = raw.decode("latin-1").rstrip("\r\n")
+            lines.append(line)
+            if line.split()[:1] == ["MOTION"]:
+                break
+    joints, _ = _HierarchyParser(path, lines).parse()
+    return tuple(joint.name for joint in joints)
+
+
 def _read(path):
     lines = read_lines(path)
     parser = _HierarchyParser(path, lines)
