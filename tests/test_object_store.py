@@ -191,6 +191,25 @@ def test_the_job_on_s3_equals_the_local_run_and_the_readers_read_it(store, tmp_p
         want.sort_values(list(want.columns)).reset_index(drop=True))
 
 
+    # The browser report follows the results to S3: the same data as the local folder's report.
+    from jobs.report.site import build_report
+
+    remote_site, local_site = tmp_path / "remote-report", tmp_path / "local-report"
+    made = _wtsj(store, "report", "--out", out, "-o", remote_site, "--config", config)
+    assert made.returncode == 0, made.stderr
+    build_report(sample_results, local_site)
+    for name in ("data/tiles/0-1.js", "pairs/0-1/family0_02_01_to_02_02.amc"):
+        assert (remote_site / name).read_bytes() == (local_site / name).read_bytes(), name
+    remote_library, local_library = (_library_js(site) for site in (remote_site, local_site))
+    for key in ("sequences", "pairs", "order", "featured", "quarantined"):
+        assert remote_library[key] == local_library[key], key
+
+
+def _library_js(site) -> dict:
+    text = (site / "data" / "library.js").read_text()
+    return json.loads(text[len("WTSJ.library("):text.rindex(");")])
+
+
 def test_an_overlapping_run_exits_75_and_a_killed_run_is_rolled_back(store, tmp_path, sample_results):
     out = _prefix(store, "killed")
     config = _config(tmp_path, store)

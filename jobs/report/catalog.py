@@ -45,7 +45,8 @@ class Catalog:
         Sequences whose current version is not in the library: ``id``, ``status``, ``error``,
         ``source``.
     connections : dict of str to ndarray
-        :data:`CONNECTION_FIELDS`: sequence numbers ``a < b`` and the intervals (A's first),
+        :data:`CONNECTION_FIELDS`: sequence numbers ``a < b`` (as the job writes ``seq_a < seq_b``)
+        and the intervals (A's first),
         sorted by ``a, b, a_start, a_end, b_start, b_end``.
     """
 
@@ -179,14 +180,10 @@ def _connections(out, params: RunParams, ids: list[str]) -> dict[str, np.ndarray
     position = pd.Series(np.arange(len(ids), dtype=np.int64), index=ids)
     frame = table.select(["seq_a", "seq_b", "a_start", "a_end", "b_start", "b_end", "family",
                           "representative"]).to_pandas()
-    a = position.reindex(frame.seq_a.astype(str)).to_numpy()
-    b = position.reindex(frame.seq_b.astype(str)).to_numpy()
-    swap = a > b
-    pick = lambda x, y: np.where(swap, frame[y].to_numpy(), frame[x].to_numpy()).astype(np.int64)  # noqa: E731
-    data = {"a": np.where(swap, b, a).astype(np.int64), "b": np.where(swap, a, b).astype(np.int64),
-            "a_start": pick("a_start", "b_start"), "a_end": pick("a_end", "b_end"),
-            "b_start": pick("b_start", "a_start"), "b_end": pick("b_end", "a_end"),
-            "family": frame.family.to_numpy(dtype=np.int64),
+    # The job writes each pair once with seq_a < seq_b, so a < b here too.
+    data = {"a": position.reindex(frame.seq_a.astype(str)).to_numpy(dtype=np.int64),
+            "b": position.reindex(frame.seq_b.astype(str)).to_numpy(dtype=np.int64),
+            **{k: frame[k].to_numpy(dtype=np.int64) for k in ("a_start", "a_end", "b_start", "b_end", "family")},
             "representative": frame.representative.to_numpy(dtype=bool).astype(np.int64)}
     order = np.lexsort([data[k] for k in reversed(CONNECTION_FIELDS[:6])])
     return {k: data[k][order] for k in CONNECTION_FIELDS}

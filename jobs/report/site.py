@@ -60,6 +60,9 @@ class ReportSummary:
         Their total size.
     seconds : float
         Time to build it.
+    stages : dict of str to float
+        Seconds of each step: ``read`` (the results), ``tiles``, ``featured`` (pictures, splices
+        and players), ``library`` (the map's order and data) and ``pages``.
     """
 
     path: Path
@@ -71,6 +74,7 @@ class ReportSummary:
     files: int
     bytes: int
     seconds: float
+    stages: dict
 
 
 def build_report(out, dest, *, eps=None, l=None, delta=None, pairs=(), featured: int = 24,
@@ -112,17 +116,29 @@ def build_report(out, dest, *, eps=None, l=None, delta=None, pairs=(), featured:
         raise ValueError("featured, players and seconds must be >= 0")
     dest = Path(dest)
     _check_destination(dest)
+    stages = {}
+    clock = [time.perf_counter()]
+
+    def lap(name):
+        now = time.perf_counter()
+        stages[name] = now - clock[0]
+        clock[0] = now
+
     catalog = read_catalog(out, eps, l, delta)
     summary = pair_summary(catalog.connections)
     chosen = _featured_pairs(out, catalog, summary, pairs, featured)
+    lap("read")
     dest.parent.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
     try:
         side = max(1, math.ceil(catalog.n_sequences / TILES_PER_SIDE))
         _write_tiles(work, catalog.connections, side)
+        lap("tiles")
         written = _write_featured(out, catalog, chosen, work, players, seconds)
+        lap("featured")
         library = _library_data(out, catalog, summary, side, written)
         (work / "data" / "library.js").write_text(f"WTSJ.library({_compact(library)});\n")
+        lap("library")
         _write_pages(work, catalog)
         os.chmod(work, 0o755)
         _replace(work, dest)
@@ -132,7 +148,7 @@ def build_report(out, dest, *, eps=None, l=None, delta=None, pairs=(), featured:
     files = [p for p in dest.rglob("*") if p.is_file()]
     return ReportSummary(dest, catalog.n_sequences, len(summary["a"]), len(catalog.connections["a"]),
                          tuple(written), sum(written.values()), len(files), sum(p.stat().st_size for p in files),
-                         time.perf_counter() - started)
+                         time.perf_counter() - started, stages | {"pages": time.perf_counter() - clock[0]})
 
 
 def _check_destination(dest: Path) -> None:
