@@ -49,7 +49,8 @@ def _report(out: Path, site: Path) -> tuple[float, float, dict]:
     built = dict(zip(("sequences", "pairs", "connections", "featured", "players", "files"),
                      map(int, counts.groups()[:6])))
     built["megabytes"] = float(counts.group(7))
-    built["stages"] = {name: float(value) for name, value in re.findall(r"(\w+) ([\d.]+) s", text.splitlines()[1])}
+    steps = next(line for line in text.splitlines() if line.strip().startswith("read "))
+    built["stages"] = {name: float(value) for name, value in re.findall(r"(\w+) ([\d.]+) s", steps)}
     disk = subprocess.run(["du", "-sk", str(site)], capture_output=True, text=True, check=True)
     return wall, int(disk.stdout.split()[0]) / 1024, built
 

@@ -170,3 +170,59 @@ def test_sequences_that_connect_only_within_their_group_sit_together_on_the_map(
     assert sorted(order.tolist()) == list(range(n))
     runs = np.count_nonzero(np.diff(group[order]) != 0) + 1
     assert runs == len(sizes)
+
+
+@pytest.mark.processes
+def test_two_reports_written_into_one_folder_at_once_leave_one_whole_report(sample_results, tmp_path):
+    import subprocess
+    import sys
+
+    site = tmp_path / "site"
+    command = [sys.executable, "-m", "jobs.cli", "report", "--out", str(sample_results), "-o", str(site)]
+    root = Path(__file__).resolve().parents[1]
+    for _ in range(2):
+        writers = [subprocess.Popen(command, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                   for _ in range(3)]
+        results = [w.communicate(timeout=300) for w in writers]
+        assert [w.returncode for w in writers] == [0, 0, 0], [r[1] for r in results]
+        library = _library(site)
+        tiles = {f"{a // library['tile_side']}-{b // library['tile_side']}"
+                 for a, b in zip(library["pairs"]["a"], library["pairs"]["b"])}
+        assert {p.stem for p in (site / "data" / "tiles").glob("*.js")} == tiles
+        for key in library["featured"]:
+            assert (site / "pairs" / key / "pair.js").is_file()
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["site"]  # no half-built or old folders left
+
+
+def test_sites_moved_into_one_folder_at_the_same_moment_all_land_and_leave_nothing_behind(tmp_path):
+    import threading
+
+    from jobs.report.site import move_into_place
+
+    dest = tmp_path / "site"
+    for _ in range(20):
+        works = []
+        for k in range(8):
+            work = tmp_path / f".site.work{k}"
+            (work / "data").mkdir(parents=True)
+            (work / "data" / "library.js").write_text(str(k))
+            (work / "index.html").write_text(str(k))
+            works.append(work)
+        start = threading.Barrier(len(works))
+        failures = []
+
+        def move(work):
+            start.wait()
+            try:
+                move_into_place(work, dest)
+            except Exception as exc:  # noqa: BLE001  (collected: the test fails on any)
+                failures.append(exc)
+
+        threads = [threading.Thread(target=move, args=(w,)) for w in works]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert failures == []
+        assert (dest / "index.html").read_text() == (dest / "data" / "library.js").read_text()  # one whole site
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["site"]

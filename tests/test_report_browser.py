@@ -237,3 +237,30 @@ def test_screenshots_of_each_kind_of_page(browser, sample_site, walk_site):
         written.append(screenshot(browser, name))
     for path in written:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+
+
+def test_a_pair_whose_file_is_gone_gets_its_page_with_the_reason_instead_of_players(browser, spark, tmp_path):
+    import shutil
+
+    from jobs.pipeline.run import run_all_pairs
+    from jobs.report.site import build_report
+    from selenium.webdriver.common.by import By
+
+    from .mocap_helpers import SAMPLE
+    from .spark_helpers import job_config
+
+    library = tmp_path / "library" / "02"
+    library.mkdir(parents=True)
+    for name in ("02.asf", "02_01.amc", "02_02.amc"):
+        shutil.copy(SAMPLE / "subjects" / "02" / name, library / name)
+    out = tmp_path / "out"
+    assert run_all_pairs(spark, job_config(tmp_path / "library", out)).connections > 0
+    (library / "02_02.amc").unlink()  # after the run: the splice cannot read it any more
+    summary = build_report(out, tmp_path / "site")
+    assert summary.players == 0 and len(summary.problems) == 3
+    assert all("02_02.amc is gone" in problem for problem in summary.problems)
+    open_page(browser, _url(tmp_path / "site", "pair.html", "?a=0&b=1"))
+    assert console_problems(browser) == []
+    shown = [p.text for p in browser.find_elements(By.CSS_SELECTOR, "#players .error")]
+    assert len(shown) == 3 and all("is gone" in text for text in shown)
+    assert browser.find_element(By.ID, "matrix-picture").get_attribute("naturalWidth") != "0"

@@ -66,6 +66,8 @@ def run_report(args) -> int:
     print(f"report of {summary.sequences} sequences, {summary.pairs} connectable pairs, {summary.connections} "
           f"connections ({len(summary.featured)} pairs in full, {summary.players} players): "
           f"{summary.files} files, {summary.bytes / 2**20:.1f} MB in {summary.seconds:.1f} s")
+    for problem in summary.problems:
+        print(f"  no splice for {problem}")
     print("  " + ", ".join(f"{name} {seconds:.1f} s" for name, seconds in summary.stages.items()))
     print(f"open {(summary.path / 'index.html').resolve().as_uri()}")
     return 0

@@ -5,7 +5,8 @@ A featured pair gets, in ``pairs/<i>-<j>/`` of the site:
 - ``matrix.png``: :func:`jobs.serving.plots.pair_figure` with connections coloured by family;
 - the splice of its top families (``wtsj splice A B --family F``, the same file), as BVH or AMC
   (with the ASF beside it) for download;
-- ``pair.js``: each family's representative and best cut, and for each splice the joint positions
+- ``pair.js``: each family's representative and best cut, why a splice could not be made (a
+  source file gone or changed since the run, recordings of two rigs), and for each splice the joint positions
   of the player: the frames from ``seconds`` before the cut to ``seconds`` after the blend, at
   most 30 a second, the seam frame always among them.
 """
@@ -18,12 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
-from jobs.results import read_features
+from jobs.results import QueryError, read_features
 from jobs.serving.plots import pair_figure
 from jobs.serving.preview import drawn_bones, preview_frames
 from jobs.serving.splice import default_output, splice_sequences
 from wtsj_core import best_cut, best_path
 
+# Why a splice cannot be made (the pair's page shows the message instead of a player).
+UNSPLICEABLE = (QueryError, ValueError, OSError)  # ValueError: SpliceError, MocapParseError
 # Decimals of the joint positions in a player's data (file units: about 0.1 mm for cm rigs).
 POSITION_DECIMALS = 3
 
@@ -38,6 +41,8 @@ class FeaturedPair:
         ``"<i>-<j>"``: the two sequence numbers.
     players : int
         Splices with a player.
+    problems : tuple of str
+        Why the other splices asked for could not be made (a file gone or changed, two rigs).
     files : tuple of str
         Site-relative paths written.
     """
@@ -45,6 +50,7 @@ class FeaturedPair:
     key: str
     players: int
     files: tuple
+    problems: tuple = ()
 
 
 def pair_key(a: int, b: int) -> str:
@@ -103,16 +109,22 @@ def write_featured_pair(out, catalog, a: int, b: int, rows: dict, site: Path, *,
     families.sort(key=lambda f: f["family"])
     written = ["matrix.png"]
     splices = []
+    problems = []
     for family in sorted(families, key=lambda f: (-f["score"], f["family"]))[:max(players, 0)]:
         suffix = ".amc" if catalog.sequences[a]["format"] == "amc" else ".bvh"
-        splice, files = _splice(out, params, ids, family["family"], folder / f"family{family['family']}_"
-                                f"{default_output(ids[0], ids[1], suffix).name}", seconds)
+        try:
+            splice, files = _splice(out, params, ids, family["family"], folder / f"family{family['family']}_"
+                                    f"{default_output(ids[0], ids[1], suffix).name}", seconds)
+        except UNSPLICEABLE as exc:  # a file gone or changed, two rigs: the page says why
+            problems.append({"family": family["family"], "reason": str(exc)})
+            continue
         splices.append(splice)
         written += files
-    data = {"key": key, "a": a, "b": b, "families": families, "splices": splices}
+    data = {"key": key, "a": a, "b": b, "families": families, "splices": splices, "problems": problems}
     (folder / "pair.js").write_text(f"WTSJ.featured({json.dumps(data, separators=(',', ':'))});\n")
     written.append("pair.js")
-    return FeaturedPair(key, len(splices), tuple(f"pairs/{key}/{name}" for name in written))
+    return FeaturedPair(key, len(splices), tuple(f"pairs/{key}/{name}" for name in written),
+                        tuple(p["reason"] for p in problems))
 
 
 def _splice(out, params, ids, family: int, output: Path, seconds: float) -> tuple[dict, list[str]]:

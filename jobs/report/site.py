@@ -16,6 +16,7 @@ destination and moved into place when complete, so a reader never sees half a re
 """
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -54,6 +55,8 @@ class ReportSummary:
         Keys ``"<i>-<j>"`` of the pairs shown in full.
     players : int
         Splice players written.
+    problems : tuple of str
+        Splices asked for but not made, with why (``"A x B: reason"``); their pages say so too.
     files : int
         Files in the site.
     bytes : int
@@ -71,6 +74,7 @@ class ReportSummary:
     connections: int
     featured: tuple
     players: int
+    problems: tuple
     files: int
     bytes: int
     seconds: float
@@ -134,20 +138,20 @@ def build_report(out, dest, *, eps=None, l=None, delta=None, pairs=(), featured:
         side = max(1, math.ceil(catalog.n_sequences / TILES_PER_SIDE))
         _write_tiles(work, catalog.connections, side)
         lap("tiles")
-        written = _write_featured(out, catalog, chosen, work, players, seconds)
+        written, problems = _write_featured(out, catalog, chosen, work, players, seconds)
         lap("featured")
         library = _library_data(out, catalog, summary, side, written)
         (work / "data" / "library.js").write_text(f"WTSJ.library({_compact(library)});\n")
         lap("library")
         _write_pages(work, catalog)
         os.chmod(work, 0o755)
-        _replace(work, dest)
+        move_into_place(work, dest)
     except BaseException:
         shutil.rmtree(work, ignore_errors=True)
         raise
     files = [p for p in dest.rglob("*") if p.is_file()]
     return ReportSummary(dest, catalog.n_sequences, len(summary["a"]), len(catalog.connections["a"]),
-                         tuple(written), sum(written.values()), len(files), sum(p.stat().st_size for p in files),
+                         tuple(written), sum(written.values()), problems, len(files), sum(p.stat().st_size for p in files),
                          time.perf_counter() - started, stages | {"pages": time.perf_counter() - clock[0]})
 
 
@@ -188,20 +192,21 @@ def _pair_rows(connections: dict, a: int, b: int) -> dict:
     return {k: v[start:end] for k, v in connections.items()}
 
 
-def _write_featured(out, catalog: Catalog, chosen, site: Path, players: int, seconds: float) -> dict:
+def _write_featured(out, catalog: Catalog, chosen, site: Path, players: int, seconds: float) -> tuple[dict, tuple]:
     if not chosen:
-        return {}
+        return {}, ()
     params = catalog.params
     ids = sorted({catalog.sequences[i]["id"] for pair in chosen for i in pair})
     features = read_features(out, ids, versions=params.library, runs=params.state.done_runs)
-    written = {}
+    written, problems = {}, []
     for a, b in chosen:
         pair = (catalog.sequences[a]["id"], catalog.sequences[b]["id"])
         result = write_featured_pair(out, catalog, a, b, _pair_rows(catalog.connections, a, b), site,
                                      players=players, seconds=seconds,
                                      features={k: features[k] for k in pair})
         written[result.key] = result.players
-    return written
+        problems += [f"{pair[0]} x {pair[1]}: {reason}" for reason in result.problems]
+    return written, tuple(problems)
 
 
 def _write_tiles(site: Path, connections: dict, side: int) -> None:
@@ -255,11 +260,43 @@ def _write_pages(site: Path, catalog: Catalog) -> None:
         (assets / name).write_text(static.joinpath(name).read_text(encoding="utf-8"), encoding="utf-8")
 
 
-def _replace(work: Path, dest: Path) -> None:
-    if not dest.exists():
-        os.replace(work, dest)
-        return
-    old = Path(tempfile.mkdtemp(prefix=f".{dest.name}.old.", dir=dest.parent))
-    os.replace(dest, old / "report")
-    os.replace(work, dest)
-    shutil.rmtree(old, ignore_errors=True)
+def move_into_place(work: Path, dest: Path, attempts: int = 50) -> None:
+    """Move a finished site to ``dest``; the earlier report there goes away after.
+
+    Another ``wtsj report`` into the same folder may move reports in and out at the same moment:
+    a move that finds the place taken (or already emptied) tries again.
+
+    Parameters
+    ----------
+    work : Path
+        The finished site, in the same folder as ``dest``.
+    dest : Path
+        Where it goes.
+    attempts : int, optional
+        Tries before giving up.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    QueryError
+        If other writers took the place ``attempts`` times in a row.
+    """
+    for _ in range(attempts):
+        old = Path(tempfile.mkdtemp(prefix=f".{dest.name}.old.", dir=dest.parent))
+        try:
+            try:
+                os.replace(dest, old / "report")
+            except FileNotFoundError:
+                pass  # no earlier report, or another writer moved it first
+            try:
+                os.replace(work, dest)
+                return
+            except OSError as exc:
+                if exc.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                    raise
+        finally:
+            shutil.rmtree(old, ignore_errors=True)
+    raise QueryError(f"could not move the report into {dest}: other writers keep replacing it")

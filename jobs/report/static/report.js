@@ -37,6 +37,7 @@ const WTSJ = (() => {
   const seqLink = (i) => "seq.html?s=" + i;
   const pairLink = (i, j) => "pair.html?a=" + Math.min(i, j) + "&b=" + Math.max(i, j);
   const seconds = (frames) => (frames / library.params.frame_rate).toFixed(3);
+  const fps = (rate) => Number(rate.toFixed(3)) + " fps";
   const familyColor = (f) => library.family_colors[f % library.family_colors.length];
 
   // numpy.rint: round half to even.
@@ -163,7 +164,7 @@ const WTSJ = (() => {
     facts(document.getElementById("run-facts"), [
       ["run", run.run_id], ["finished (UTC)", run.finished_at], ["library", run.library], ["eps", p.eps],
       ["l (frames)", p.l + " (" + seconds(p.l) + " s)"], ["delta", p.delta], ["method", p.method],
-      ["library frame rate", p.frame_rate + " fps"], ["seconds", run.seconds === null ? null : run.seconds.toFixed(1)],
+      ["library frame rate", fps(p.frame_rate)], ["seconds", run.seconds === null ? null : run.seconds.toFixed(1)],
       ["earlier runs of these parameters", library.earlier_runs],
     ]);
     facts(document.getElementById("pruning"), [
@@ -175,7 +176,7 @@ const WTSJ = (() => {
       count(s.rows_in) + " in, " + count(s.rows_out) + " out"]));
     const rates = {}, rigs = {}, formats = {};
     for (const s of library.sequences) {
-      rates[s.source_frame_rate] = (rates[s.source_frame_rate] || 0) + 1;
+      rates[fps(s.source_frame_rate)] = (rates[fps(s.source_frame_rate)] || 0) + 1;
       rigs[s.rig] = (rigs[s.rig] || 0) + 1;
       formats[s.format] = (formats[s.format] || 0) + 1;
     }
@@ -183,7 +184,7 @@ const WTSJ = (() => {
     const total = library.sequences.reduce((t, s) => t + s.seconds, 0);
     facts(document.getElementById("library-facts"), [
       ["sequences", library.sequences.length], ["recorded time", (total / 60).toFixed(1) + " min"],
-      ["source frame rates (fps)", list(rates)], ["rigs", list(rigs)], ["formats", list(formats)],
+      ["source frame rates", list(rates)], ["rigs", list(rigs)], ["formats", list(formats)],
       ["quarantined", library.quarantined.length],
     ]);
     drawMap();
@@ -203,9 +204,9 @@ const WTSJ = (() => {
         degree.set(library.pairs.b[k], (degree.get(library.pairs.b[k]) || 0) + 1);
       });
       fillTable(document.getElementById("sequences"),
-        ["sequence", "frames", "seconds", "source fps", "source frames", "format", "rig", "connectable sequences"],
+        ["sequence", "frames", "seconds", "source rate", "source frames", "format", "rig", "connectable sequences"],
         chosen.slice(0, PAGE_ROWS).map((s) => [link(seqLink(s.index), s.id), String(s.frames), s.seconds.toFixed(2),
-          String(s.source_frame_rate), s.source_frames === null ? "n/a" : String(s.source_frames), s.format, s.rig,
+          fps(s.source_frame_rate), s.source_frames === null ? "n/a" : String(s.source_frames), s.format, s.rig,
           String(degree.get(s.index) || 0)]));
     };
     document.getElementById("sequence-filter").addEventListener("input", sequenceRows);
@@ -291,8 +292,8 @@ const WTSJ = (() => {
     document.title = query.id + " - WTSJ report";
     document.getElementById("heading").textContent = query.id;
     document.getElementById("sequence-facts").textContent = query.frames + " frames (" + query.seconds.toFixed(2) +
-      " s at " + library.params.frame_rate + " fps); file " + query.source + " at " + query.source_frame_rate +
-      " fps; " + query.rig;
+      " s at " + fps(library.params.frame_rate) + "); file " + query.source + " at " + fps(query.source_frame_rate) +
+      "; " + query.rig;
     const partners = partnersOf(q);
     loadTiles(partners.map((p) => tileKey(q, p))).then(() => {
       const rows = queryRows(q, partners);
@@ -380,14 +381,19 @@ const WTSJ = (() => {
           const swatch = el("span", {class: "swatch", style: "background:" + familyColor(f.family)}, String(f.family));
           const cut = cuts.get(f.family);
           const splice = detail && detail.splices.find((s) => s.family === f.family);
+          const problem = detail && (detail.problems || []).find((p) => p.family === f.family);
           return [swatch, String(f.members), span(as, ae), span(bs, be), String(Math.min(ae - as, be - bs) + 1),
             ((be - bs + 1) / (ae - as + 1)).toFixed(3), cut ? cut.cut[0] + ", " + cut.cut[1] : "—",
-            splice ? link("pairs/" + key + "/" + splice.file, splice.file) : "wtsj splice " + A.id + " " + B.id + " --family " + f.family];
+            splice ? link("pairs/" + key + "/" + splice.file, splice.file) : problem ? "not made: " + problem.reason
+              : "wtsj splice " + A.id + " " + B.id + " --family " + f.family];
         }));
       if (detail) {
         document.getElementById("full-view").hidden = false;
         document.getElementById("matrix-picture").src = "pairs/" + key + "/matrix.png";
         const box = document.getElementById("players");
+        for (const problem of detail.problems || []) {
+          box.append(el("p", {class: "error"}, "family " + problem.family + ": no splice: " + problem.reason));
+        }
         detail.splices.forEach((splice, k) => {
           const frame = el("div", {class: "player", id: "player-" + k});
           box.append(frame);
