@@ -77,7 +77,7 @@ def test_the_site_holds_every_connection_the_readers_give_once(walk_results, tmp
     assert all(s["source_frame_rate"] == pytest.approx(30.0, abs=1e-3) for s in library["sequences"])
 
 
-def test_a_featured_pair_has_its_matrix_cuts_and_splices(walk_results, tmp_path):
+def test_a_featured_pair_has_its_matrix_cuts_and_splices(walk_results, tmp_path, cli):
     from jobs.results import read_features, resolve_run
     from wtsj_core import best_cut, best_path
 
@@ -97,7 +97,11 @@ def test_a_featured_pair_has_its_matrix_cuts_and_splices(walk_results, tmp_path)
     longest = sorted(data["families"], key=lambda f: (-f["score"], f["family"]))[:2]
     assert [s["family"] for s in data["splices"]] == [f["family"] for f in longest]
     for splice in data["splices"]:
-        assert splice["seam"] in splice["frames"] and (site / "pairs" / key / splice["file"]).is_file()
+        assert splice["seam"] in splice["frames"]
+        made = tmp_path / f"cli-{splice['family']}.bvh"  # the file wtsj splice writes for that family
+        code, _, err = cli("splice", a, b, "--out", walk_results, "--family", splice["family"], "-o", made)
+        assert code == 0, err
+        assert (site / "pairs" / key / splice["file"]).read_bytes() == made.read_bytes()
 
 
 def test_wtsj_report_refuses_a_file_or_a_foreign_folder_and_replaces_an_earlier_report(sample_results, tmp_path,

@@ -55,12 +55,14 @@ def run_report(args) -> int:
         0 on success, 1 if the report could not be written.
     """
     from jobs.report.site import build_report
+    from jobs.runtime.config import load_config
 
     try:
         out = default_out(args)
         summary = build_report(out, args.output, eps=args.eps, l=args.l, delta=args.delta,
                                pairs=[tuple(p) for p in args.pair], featured=args.featured, players=args.players,
-                               seconds=args.player_seconds)
+                               seconds=args.player_seconds,
+                               blend_seconds=load_config(args.config).splice.blend_seconds)
     except failures() as exc:
         return report_failure(exc)
     print(f"report of {summary.sequences} sequences, {summary.pairs} connectable pairs, {summary.connections} "

@@ -59,7 +59,7 @@ def pair_key(a: int, b: int) -> str:
 
 
 def write_featured_pair(out, catalog, a: int, b: int, rows: dict, site: Path, *, players: int = 3,
-                        seconds: float = 2.0, features: dict | None = None) -> FeaturedPair:
+                        seconds: float = 2.0, blend_seconds: float = 0.25, features: dict | None = None) -> FeaturedPair:
     """Write the full view of one pair into the site.
 
     Parameters
@@ -78,6 +78,8 @@ def write_featured_pair(out, catalog, a: int, b: int, rows: dict, site: Path, *,
         Splices with players: the representatives of this many families, longest first.
     seconds : float, optional
         A player's margin before the cut and after the blend.
+    blend_seconds : float, optional
+        The splices' blend (``wtsj splice --blend-seconds``).
     features : dict, optional
         Features of both sequences if already read.
 
@@ -114,7 +116,7 @@ def write_featured_pair(out, catalog, a: int, b: int, rows: dict, site: Path, *,
         suffix = ".amc" if catalog.sequences[a]["format"] == "amc" else ".bvh"
         try:
             splice, files = _splice(out, params, ids, family["family"], folder / f"family{family['family']}_"
-                                    f"{default_output(ids[0], ids[1], suffix).name}", seconds)
+                                    f"{default_output(ids[0], ids[1], suffix).name}", seconds, blend_seconds)
         except UNSPLICEABLE as exc:  # a file gone or changed, two rigs: the page says why
             problems.append({"family": family["family"], "reason": str(exc)})
             continue
@@ -127,9 +129,10 @@ def write_featured_pair(out, catalog, a: int, b: int, rows: dict, site: Path, *,
                         tuple(p["reason"] for p in problems))
 
 
-def _splice(out, params, ids, family: int, output: Path, seconds: float) -> tuple[dict, list[str]]:
-    result = splice_sequences(out, ids[0], ids[1], output, family=family, eps=params.eps, l=params.l,
-                              delta=params.delta)
+def _splice(out, params, ids, family: int, output: Path, seconds: float,
+            blend_seconds: float) -> tuple[dict, list[str]]:
+    result = splice_sequences(out, ids[0], ids[1], output, family=family, blend_seconds=blend_seconds, eps=params.eps,
+                              l=params.l, delta=params.delta)
     files = [output.name]
     if result.skeleton is not None:  # an AMC file needs its ASF beside it
         shutil.copyfile(result.skeleton, output.parent / result.skeleton.name)

@@ -82,7 +82,7 @@ class ReportSummary:
 
 
 def build_report(out, dest, *, eps=None, l=None, delta=None, pairs=(), featured: int = 24,
-                 players: int = 3, seconds: float = 2.0) -> ReportSummary:
+                 players: int = 3, seconds: float = 2.0, blend_seconds: float = 0.25) -> ReportSummary:
     """Write the report of one parameter set of a results folder.
 
     Parameters
@@ -102,6 +102,8 @@ def build_report(out, dest, *, eps=None, l=None, delta=None, pairs=(), featured:
         Splice players per pair shown in full (its longest families).
     seconds : float, optional
         A player's margin before the cut and after the blend.
+    blend_seconds : float, optional
+        The splices' blend, as ``wtsj splice --blend-seconds`` (config ``splice.blend_seconds``).
 
     Returns
     -------
@@ -116,8 +118,8 @@ def build_report(out, dest, *, eps=None, l=None, delta=None, pairs=(), featured:
         Negative ``featured``, ``players`` or ``seconds``.
     """
     started = time.perf_counter()
-    if featured < 0 or players < 0 or not seconds >= 0:
-        raise ValueError("featured, players and seconds must be >= 0")
+    if featured < 0 or players < 0 or not seconds >= 0 or not 0 <= blend_seconds < float("inf"):
+        raise ValueError("featured, players, seconds and blend_seconds must be >= 0")
     dest = Path(dest)
     _check_destination(dest)
     stages = {}
@@ -138,7 +140,7 @@ def build_report(out, dest, *, eps=None, l=None, delta=None, pairs=(), featured:
         side = max(1, math.ceil(catalog.n_sequences / TILES_PER_SIDE))
         _write_tiles(work, catalog.connections, side)
         lap("tiles")
-        written, problems = _write_featured(out, catalog, chosen, work, players, seconds)
+        written, problems = _write_featured(out, catalog, chosen, work, players, seconds, blend_seconds)
         lap("featured")
         library = _library_data(out, catalog, summary, side, written)
         (work / "data" / "library.js").write_text(f"WTSJ.library({_compact(library)});\n")
@@ -192,7 +194,8 @@ def _pair_rows(connections: dict, a: int, b: int) -> dict:
     return {k: v[start:end] for k, v in connections.items()}
 
 
-def _write_featured(out, catalog: Catalog, chosen, site: Path, players: int, seconds: float) -> tuple[dict, tuple]:
+def _write_featured(out, catalog: Catalog, chosen, site: Path, players: int, seconds: float,
+                    blend_seconds: float) -> tuple[dict, tuple]:
     if not chosen:
         return {}, ()
     params = catalog.params
@@ -202,7 +205,7 @@ def _write_featured(out, catalog: Catalog, chosen, site: Path, players: int, sec
     for a, b in chosen:
         pair = (catalog.sequences[a]["id"], catalog.sequences[b]["id"])
         result = write_featured_pair(out, catalog, a, b, _pair_rows(catalog.connections, a, b), site,
-                                     players=players, seconds=seconds,
+                                     players=players, seconds=seconds, blend_seconds=blend_seconds,
                                      features={k: features[k] for k in pair})
         written[result.key] = result.players
         problems += [f"{pair[0]} x {pair[1]}: {reason}" for reason in result.problems]
