@@ -85,6 +85,9 @@ def test_a_click_on_a_map_cell_opens_that_pair(browser, walk_site):
     width, height = canvas.size["width"], canvas.size["height"]
     ActionChains(browser).move_to_element_with_offset(canvas, cell["x"] - width / 2, cell["y"] - height / 2).perform()
     tip = browser.find_element(By.ID, "map-tip").text
+    lens = browser.execute_script("const c = document.getElementById('map-lens'); "
+                                  "return [...c.getContext('2d').getImageData(0, 0, c.width, c.height).data];")
+    assert len(set(lens)) > 3  # the enlarged cells around the pointer are drawn
     ids = [s["id"] for s in library["sequences"]]
     assert ids[a] in tip and ids[b] in tip and f"{pairs['connections'][k]} connections" in tip
     ActionChains(browser).click().perform()
@@ -264,3 +267,29 @@ def test_a_pair_whose_file_is_gone_gets_its_page_with_the_reason_instead_of_play
     shown = [p.text for p in browser.find_elements(By.CSS_SELECTOR, "#players .error")]
     assert len(shown) == 3 and all("is gone" in text for text in shown)
     assert browser.find_element(By.ID, "matrix-picture").get_attribute("naturalWidth") != "0"
+
+
+def test_a_library_without_connections_gets_a_report_that_says_so(browser, spark, tmp_path):
+    import shutil
+
+    from jobs.pipeline.run import run_all_pairs
+    from jobs.report.site import build_report
+    from selenium.webdriver.common.by import By
+
+    from .mocap_helpers import SAMPLE
+    from .spark_helpers import job_config
+
+    library = tmp_path / "library" / "02"
+    library.mkdir(parents=True)
+    for name in ("02.asf", "02_01.amc", "02_03.amc"):  # a walk and a run that do not connect
+        shutil.copy(SAMPLE / "subjects" / "02" / name, library / name)
+    out = tmp_path / "out"
+    assert run_all_pairs(spark, job_config(tmp_path / "library", out)).connections == 0
+    summary = build_report(out, tmp_path / "site")
+    assert (summary.pairs, summary.connections, summary.featured) == (0, 0, ())
+    for page, query in (("index.html", ""), ("seq.html", "?s=0"), ("seq.html", "?s=1")):
+        open_page(browser, _url(tmp_path / "site", page, query))
+        assert console_problems(browser) == [], page
+    assert browser.find_element(By.ID, "row-count").text.startswith("0 of 0 connections")
+    open_page(browser, _url(tmp_path / "site"))
+    assert browser.find_element(By.ID, "heading").text == "Library: 2 sequences, 0 connectable pairs"

@@ -255,9 +255,34 @@ const WTSJ = (() => {
       if (row < 0 || col < 0 || row >= n || col >= n) return null;
       return {row, col, k: cell.get(row * n + col)};
     };
+    const lens = document.getElementById("map-lens");
+    const lensContext = lens.getContext("2d");
+    const LENS_CELLS = 24;  // the lens shows this many sequences a side around the pointer
+    const drawLens = (row, col) => {
+      const first = (k) => Math.min(Math.max(k - LENS_CELLS / 2, 0), Math.max(n - LENS_CELLS, 0));
+      const r0 = first(row), c0 = first(col), cells = Math.min(LENS_CELLS, n), side = lens.width / cells;
+      lensContext.imageSmoothingEnabled = false;
+      lensContext.fillStyle = "#f4f4f4";
+      lensContext.fillRect(0, 0, lens.width, lens.height);
+      lensContext.drawImage(picture, c0, r0, cells, cells, 0, 0, lens.width, lens.height);
+      lensContext.strokeStyle = "#e4002b";
+      lensContext.lineWidth = 2;
+      lensContext.strokeRect((col - c0) * side, (row - r0) * side, side, side);
+      lens.dataset.origin = r0 + "," + c0 + "," + cells;
+    };
+    lens.addEventListener("click", (event) => {  // a click in the lens opens the pair under it
+      if (!lens.dataset.origin) return;
+      const [r0, c0, cells] = lens.dataset.origin.split(",").map(Number);
+      const box = lens.getBoundingClientRect();
+      const row = r0 + Math.floor((event.clientY - box.top) / box.height * cells);
+      const col = c0 + Math.floor((event.clientX - box.left) / box.width * cells);
+      const k = cell.get(row * n + col);
+      if (k !== undefined) window.location.href = pairLink(order[row], order[col]);
+    });
     canvas.addEventListener("mousemove", (event) => {
       const hit = at(event);
       if (!hit) { tip.hidden = true; return; }
+      drawLens(hit.row, hit.col);
       const a = library.sequences[order[hit.row]], b = library.sequences[order[hit.col]];
       tip.textContent = a.id + " × " + b.id + ": " + (hit.k === undefined ? "no connection" :
         pairs.connections[hit.k] + " connections, " + pairs.families[hit.k] + " families, longest " +
@@ -273,7 +298,8 @@ const WTSJ = (() => {
     });
     canvas.dataset.cell = String(scale);
     document.getElementById("map-legend").textContent = "Colour: log(1 + connections), from 1 (dark) to " +
-      most + " (bright). Grey: no connection. " + n + " × " + n + " sequences.";
+      most + " (bright). Grey: no connection. " + n + " × " + n + " sequences; the lens beside the map " +
+      "enlarges the cells around the pointer.";
   }
 
   // A dark-blue to yellow ramp (viridis-like), t in [0, 1].
