@@ -69,6 +69,40 @@ def test_families_are_the_components_of_the_line_gap_rule(rows, tolerance):
     assert connection_families(rows, tolerance).tolist() == naive_families(rows, tolerance)
 
 
+@st.composite
+def repeated_cycles(draw):
+    """Long recordings of a repeated motion: streaks along many diagonals, long and short, steep and flat,
+    crossing many columns of the sweep's p_start buckets, with near-misses at the tolerance."""
+    rows = []
+    period = draw(st.integers(20, 90))
+    for _ in range(draw(st.integers(1, 40))):
+        p0 = draw(st.integers(0, 400))
+        length = draw(st.integers(0, 220))
+        q0 = max(0, p0 + draw(st.integers(-3, 3)) * period + draw(st.integers(-35, 35)))
+        slope = draw(st.sampled_from([(1, 1), (2, 3), (3, 2), (1, 2), (2, 1), (0, 1)]))
+        rows.append((p0, p0 + length, q0, q0 + length * slope[0] // slope[1]))
+    return rows
+
+
+@given(repeated_cycles(), st.integers(0, 40))
+def test_families_of_many_long_streaks_are_the_components_of_the_line_gap_rule(rows, tolerance):
+    assert connection_families(rows, tolerance).tolist() == naive_families(rows, tolerance)
+
+
+@pytest.mark.parametrize("start", [15, 16, 31, 32, 47])
+@pytest.mark.parametrize("side", [1, -1])
+@pytest.mark.parametrize("extra", [0, 1])
+def test_a_steep_streak_starting_on_a_bucket_edge_at_the_tolerance_links_and_one_frame_more_does_not(start, side,
+                                                                                                        extra):
+    # The sweep buckets rows by p_start in columns of 16 frames at this tolerance: the streak
+    # starts on the first or last frame of a column, exactly 16 (then 17) frames off the line.
+    tolerance = 16
+    steep = (0, 100, 40, 240)  # q = 40 + 2 p
+    q0 = 40 + 2 * start + side * (tolerance + extra)
+    rows = [steep, (start, 100, q0, q0 + 2 * (100 - start))]
+    assert connection_families(rows, tolerance).tolist() == naive_families(rows, tolerance) == [0, extra]
+
+
 @given(interval_sets(), st.integers(0, 25))
 def test_comparing_the_lines_at_the_ends_of_the_common_ranges_is_comparing_them_everywhere(rows, tolerance):
     assert naive_families(rows, tolerance) == naive_families(rows, tolerance, every_frame=True)

@@ -82,29 +82,79 @@ def _linked(r0, r1, r2, r3, s0, s1, s2, s3, tolerance):
 
 
 @numba.njit(cache=True, nogil=True)
+def _floor_div(a, b):
+    return a // b
+
+
+@numba.njit(cache=True, nogil=True)
 def _family_roots(rows, tolerance):
-    # Union-find over every linked pair, each root the smallest index of its component. Linked
-    # connections overlap in P, so in p_start order each row is tested only against the rows that
-    # start before its P interval ends.
-    # Two rows already in one component need no test (most pairs, inside a bundle).
+    # Union-find over every linked pair, each root the smallest index of its component.
+    #
+    # Rows are swept in p_start order; row s is tested only against later rows t that can be
+    # linked to it. Linked rows overlap in P, so p_start[t] lies in s's P interval, and at
+    # x = p_start[t] (the common P range's first frame) the lines are at most `tolerance` apart:
+    # q_start[t] is within `tolerance` of s's line there. So the rows are bucketed in columns of
+    # p_start, each column sorted by q_start, and for each column under s's P interval only the
+    # rows whose q_start is within `tolerance` of s's line over that column are tested. Every
+    # pair this skips fails the first of the four line tests, so the components are the same.
     k = rows.shape[0]
-    parent = np.arange(k)
     order = np.argsort(rows[:, 0], kind="mergesort")
+    p0, p1 = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+    q0, q1 = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
     for s in range(k):
         i = order[s]
-        r0, r1, r2, r3 = rows[i, 0], rows[i, 1], rows[i, 2], rows[i, 3]
-        a = _find(parent, i)
-        for t in range(s + 1, k):
-            j = order[t]
-            if rows[j, 0] > r1:
-                break
-            b = _find(parent, j)
-            if a != b and _linked(r0, r1, r2, r3, rows[j, 0], rows[j, 1], rows[j, 2], rows[j, 3], tolerance):
-                parent[max(a, b)] = min(a, b)
-                a = min(a, b)  # i's root now
+        p0[s], p1[s], q0[s], q1[s] = rows[i, 0], rows[i, 1], rows[i, 2], rows[i, 3]
+    width = max(tolerance, 16)
+    first_column = _floor_div(p0[0], width) if k else 0
+    n_columns = (_floor_div(p0[k - 1], width) - first_column + 1) if k else 0
+    column_start = np.zeros(n_columns + 1, dtype=np.int64)
+    for s in range(k):
+        column_start[_floor_div(p0[s], width) - first_column + 1] += 1
+    for c in range(n_columns):
+        column_start[c + 1] += column_start[c]
+    by_q = np.empty(k, dtype=np.int64)  # positions, each column's sorted by q_start
+    q_of = np.empty(k, dtype=np.int64)
+    for c in range(n_columns):
+        lo, hi = column_start[c], column_start[c + 1]
+        inner = np.argsort(q0[lo:hi], kind="mergesort")
+        for m in range(hi - lo):
+            by_q[lo + m] = lo + inner[m]
+            q_of[lo + m] = q0[lo + inner[m]]
+    parent = np.arange(k)
+    for s in range(k):
+        r0, r1, r2, r3 = p0[s], p1[s], q0[s], q1[s]
+        dr = max(r1 - r0, 1)
+        a = _find(parent, s)
+        last = min(_floor_div(r1, width) - first_column, n_columns - 1)
+        for c in range(_floor_div(r0, width) - first_column, last + 1):
+            x_lo = max(r0, (c + first_column) * width)
+            x_hi = min(r1, (c + first_column) * width + width - 1)
+            # s's line at x is (r2 * dr + (x - r0) * (r3 - r2)) / dr: its floor and ceiling at both ends.
+            n_lo = r2 * dr + (x_lo - r0) * (r3 - r2)
+            n_hi = r2 * dr + (x_hi - r0) * (r3 - r2)
+            low = min(_floor_div(n_lo, dr), _floor_div(n_hi, dr)) - tolerance
+            high = max(-_floor_div(-n_lo, dr), -_floor_div(-n_hi, dr)) + tolerance
+            lo, hi = column_start[c], column_start[c + 1]
+            m = lo + np.searchsorted(q_of[lo:hi], low)
+            while m < hi and q_of[m] <= high:
+                t = by_q[m]
+                m += 1
+                if t <= s or p0[t] > r1 or parent[t] == a:
+                    continue
+                b = _find(parent, t)
+                if b != a and _linked(r0, r1, r2, r3, p0[t], p1[t], q0[t], q1[t], tolerance):
+                    if a < b:
+                        parent[b] = a
+                    else:
+                        parent[a] = b
+                        a = b  # the root of s's component now
+    smallest = np.full(k, k, dtype=np.int64)  # per component (by its root): its smallest row index
+    for s in range(k):
+        root = _find(parent, s)
+        smallest[root] = min(smallest[root], order[s])
     roots = np.empty(k, dtype=np.int64)
-    for i in range(k):
-        roots[i] = _find(parent, i)
+    for s in range(k):
+        roots[order[s]] = smallest[_find(parent, s)]
     return roots
 
 
