@@ -55,6 +55,31 @@ def test_best_path_has_the_smallest_cost_of_every_matching_monotone_path(case):
 
 
 @st.composite
+def banded_pair(draw):
+    """Frames along a curve, Q a warped copy with noise: matching cells form bands, holes and
+    islands over a box up to 40 x 40 frames, so paths must go around unreachable regions."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    m, n = draw(st.integers(1, 40)), draw(st.integers(1, 40))
+    t = np.cumsum(rng.uniform(0.0, 0.3, size=max(m, n)))
+    curve = lambda x: np.stack([np.sin(x), np.cos(1.3 * x), 0.5 * x], axis=1)  # noqa: E731
+    P = curve(t[:m]) + rng.normal(0, draw(st.sampled_from([0.0, 0.05, 0.2])), size=(m, 3))
+    Q = curve(np.sort(t[:n] * rng.uniform(0.7, 1.3))) + rng.normal(0, 0.1, size=(n, 3))
+    p0 = draw(st.integers(0, m - 1))
+    q0 = draw(st.integers(0, n - 1))
+    return P, Q, (p0, draw(st.integers(p0, m - 1)), q0, draw(st.integers(q0, n - 1))), \
+        draw(st.sampled_from([0.15, 0.3, 0.6, 1.0]))
+
+
+@given(banded_pair())
+def test_best_path_on_banded_boxes_is_the_reference_recurrence_path(case):
+    P, Q, conn, eps = case
+    path, cost = best_path(P, Q, conn, eps)
+    reference_path, reference_cost = naive_best_path(P, Q, conn, eps)
+    assert [tuple(x) for x in path.tolist()] == reference_path
+    assert cost == reference_cost or (cost == float("inf") and reference_cost == float("inf"))
+
+
+@st.composite
 def interval_sets(draw):
     k = draw(st.integers(0, 12))
     rows = []

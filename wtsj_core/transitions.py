@@ -279,30 +279,48 @@ def pair_transitions(P, Q, rows, eps: float, tolerance: int | None = None) -> tu
 
 @numba.njit(cache=True, nogil=True)
 def _best_path(P, Q, p0, p1, q0, q1, eps2):
+    # The row-major recurrence over the box, on the cells a path from the first corner can reach
+    # only: row i's reachable cells start at row i - 1's first one and end where, past row i - 1's
+    # last one, the chain of matching cells from the left breaks. Unreachable cells never hold a
+    # finite cost, so they need no distance. Costs live in two rows; the steps in the whole box.
     h, w = p1 - p0 + 1, q1 - q0 + 1
     inf = np.inf
-    cost = np.full((h, w), inf)
+    prev = np.full(w, inf)
+    cur = np.full(w, inf)
     step = np.zeros((h, w), dtype=np.int8)  # 1: from (i-1, j), 2: from (i, j-1), 3: from (i-1, j-1)
+    lo_prev, hi_prev = 0, -1
+    final = inf
     for i in range(h):
-        for j in range(w):
-            d2 = _squared_distance(P, p0 + i, Q, q0 + j)
-            if d2 > eps2:
-                continue
-            d = np.sqrt(d2)
-            if i == 0 and j == 0:
-                cost[i, j] = d
-                continue
+        if i > 0 and hi_prev < lo_prev:
+            break  # nothing reachable in the row above: nothing below either
+        lo, hi = w, -1
+        j = 0 if i == 0 else lo_prev
+        while j < w:
             best, how = inf, 0
-            if i > 0 and cost[i - 1, j] < best:
-                best, how = cost[i - 1, j], 1
-            if j > 0 and cost[i, j - 1] < best:
-                best, how = cost[i, j - 1], 2
-            if i > 0 and j > 0 and cost[i - 1, j - 1] < best:
-                best, how = cost[i - 1, j - 1], 3
-            if how:
-                cost[i, j] = best + d
+            if i > 0 and prev[j] < best:
+                best, how = prev[j], 1
+            if j > 0 and cur[j - 1] < best:
+                best, how = cur[j - 1], 2
+            if i > 0 and j > 0 and prev[j - 1] < best:
+                best, how = prev[j - 1], 3
+            if how == 0 and not (i == 0 and j == 0):
+                if i == 0 or j > hi_prev:
+                    break  # no reachable neighbour here, nor further right
+                j += 1
+                continue
+            d2 = _squared_distance(P, p0 + i, Q, q0 + j)
+            if d2 <= eps2:
+                cur[j] = np.sqrt(d2) if how == 0 else best + np.sqrt(d2)
                 step[i, j] = how
-    if cost[h - 1, w - 1] == inf:
+                lo, hi = min(lo, j), j
+            j += 1
+        if i == h - 1:
+            final = cur[w - 1]
+        for k in range(lo_prev, hi_prev + 1):
+            prev[k] = inf
+        prev, cur = cur, prev
+        lo_prev, hi_prev = lo, hi
+    if final == inf:
         return np.zeros((0, 2), dtype=np.int64), inf
     path = np.empty((h + w, 2), dtype=np.int64)
     n = 0
@@ -321,7 +339,7 @@ def _best_path(P, Q, p0, p1, q0, q1, eps2):
         else:
             i -= 1
             j -= 1
-    return path[:n][::-1].copy(), cost[h - 1, w - 1]
+    return path[:n][::-1].copy(), final
 
 
 def best_path(P, Q, connection, eps: float) -> tuple[np.ndarray, float]:
