@@ -82,11 +82,6 @@ def _linked(r0, r1, r2, r3, s0, s1, s2, s3, tolerance):
 
 
 @numba.njit(cache=True, nogil=True)
-def _floor_div(a, b):
-    return a // b
-
-
-@numba.njit(cache=True, nogil=True)
 def _family_roots(rows, tolerance):
     # Union-find over every linked pair, each root the smallest index of its component.
     #
@@ -105,11 +100,11 @@ def _family_roots(rows, tolerance):
         i = order[s]
         p0[s], p1[s], q0[s], q1[s] = rows[i, 0], rows[i, 1], rows[i, 2], rows[i, 3]
     width = max(tolerance, 16)
-    first_column = _floor_div(p0[0], width) if k else 0
-    n_columns = (_floor_div(p0[k - 1], width) - first_column + 1) if k else 0
+    first_column = p0[0] // width if k else 0
+    n_columns = (p0[k - 1] // width - first_column + 1) if k else 0
     column_start = np.zeros(n_columns + 1, dtype=np.int64)
     for s in range(k):
-        column_start[_floor_div(p0[s], width) - first_column + 1] += 1
+        column_start[p0[s] // width - first_column + 1] += 1
     for c in range(n_columns):
         column_start[c + 1] += column_start[c]
     by_q = np.empty(k, dtype=np.int64)  # positions, each column's sorted by q_start
@@ -125,15 +120,15 @@ def _family_roots(rows, tolerance):
         r0, r1, r2, r3 = p0[s], p1[s], q0[s], q1[s]
         dr = max(r1 - r0, 1)
         a = _find(parent, s)
-        last = min(_floor_div(r1, width) - first_column, n_columns - 1)
-        for c in range(_floor_div(r0, width) - first_column, last + 1):
+        last = min(r1 // width - first_column, n_columns - 1)
+        for c in range(r0 // width - first_column, last + 1):
             x_lo = max(r0, (c + first_column) * width)
             x_hi = min(r1, (c + first_column) * width + width - 1)
             # s's line at x is (r2 * dr + (x - r0) * (r3 - r2)) / dr: its floor and ceiling at both ends.
             n_lo = r2 * dr + (x_lo - r0) * (r3 - r2)
             n_hi = r2 * dr + (x_hi - r0) * (r3 - r2)
-            low = min(_floor_div(n_lo, dr), _floor_div(n_hi, dr)) - tolerance
-            high = max(-_floor_div(-n_lo, dr), -_floor_div(-n_hi, dr)) + tolerance
+            low = min(n_lo // dr, n_hi // dr) - tolerance
+            high = max(-(-n_lo // dr), -(-n_hi // dr)) + tolerance  # ceilings
             lo, hi = column_start[c], column_start[c + 1]
             m = lo + np.searchsorted(q_of[lo:hi], low)
             while m < hi and q_of[m] <= high:

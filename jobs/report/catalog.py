@@ -87,16 +87,20 @@ def read_catalog(out, eps=None, l=None, delta=None) -> Catalog:
     done = runs[runs.run_id.isin(params.run_ids) & (runs.status == "done")]
     run = _run_record(done.iloc[-1].to_dict())
     ids = sorted(params.library)
-    sequences = _sequences(out, params, ids)
+    recorded = read_table(out, "sequences", columns=["seq_id", "version", "source", "other_files", "n_frames", "run_id"],
+                          filters=[("run_id", "in", sorted(params.state.done_runs))])
+    recorded = recorded.drop_duplicates(["seq_id", "version"]).set_index(["seq_id", "version"]).sort_index()
+    sequences = _sequences(params, ids, recorded)
     current = params.state.current
     quarantined = []
     bad = current[current.status != STATUS_OK]
     if len(bad):
-        sources = _sources(out, params, [(str(s), int(v)) for s, v in zip(bad.index, bad.version)])
+        sources = {str(s): recorded.loc[(s, int(v))].source for s, v in zip(bad.index, bad.version)
+                   if (s, int(v)) in recorded.index}
         for seq_id, row in bad.sort_index().iterrows():
             quarantined.append({"id": str(seq_id), "status": str(row.status),
                                 "error": "" if row.error is None or row.error != row.error else str(row.error),
-                                "source": sources.get(str(seq_id), "")})
+                                "source": sources.get(str(seq_id)) or ""})
     return Catalog(params, run, len(done) - 1, sequences, quarantined, _connections(out, params, ids))
 
 
@@ -116,25 +120,12 @@ def _run_record(row: dict) -> dict:
     return record
 
 
-def _sources(out, params: RunParams, wanted: list[tuple[str, int]]) -> dict[str, str]:
-    rows = read_table(out, "sequences", columns=["seq_id", "version", "source", "run_id"],
-                      filters=[("run_id", "in", sorted(params.state.done_runs))])
-    want = set(wanted)
-    return {str(s): str(src) for s, v, src in zip(rows.seq_id, rows.version, rows.source)
-            if (str(s), int(v)) in want and src is not None}
-
-
-def _sequences(out, params: RunParams, ids: list[str]) -> list[dict]:
-    rows = read_table(out, "sequences", columns=["seq_id", "version", "source", "other_files", "n_frames", "run_id"],
-                      filters=[("run_id", "in", sorted(params.state.done_runs))])
-    wanted = {(s, int(params.library[s])) for s in ids}
-    rows = rows[[(str(s), int(v)) in wanted for s, v in zip(rows.seq_id, rows.version)]]
-    rows = rows.drop_duplicates(["seq_id", "version"]).set_index("seq_id")
+def _sequences(params: RunParams, ids: list[str], recorded: pd.DataFrame) -> list[dict]:
     current = params.state.current
     rigs = _RigNames()
     sequences = []
     for index, seq_id in enumerate(ids):
-        row = rows.loc[seq_id]
+        row = recorded.loc[(seq_id, int(params.library[seq_id]))]
         source = "" if row.source is None else str(row.source)
         rate = current.loc[seq_id].get("source_frame_rate")
         count = current.loc[seq_id].get("source_frames")

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from jobs.report.catalog import CONNECTION_FIELDS, Catalog, read_catalog
-from jobs.report.featured import pair_key, write_featured_pair
+from jobs.report.featured import write_featured_pair
 from jobs.report.library_map import pair_summary, similarity_order
 from jobs.results import QueryError, read_features, resolve_sequence_id
 from jobs.serving.plots import FAMILY_COLORS
