@@ -39,7 +39,8 @@ class StickFigurePlayer {
     const s = this.splice;
     const title = document.createElement("h3");
     title.textContent = "family " + s.family + ": " + this.names[0] + " → " + this.names[1] +
-      " (cut at A " + s.cut[0] + ", B " + s.cut[1] + " library frames; " + s.n_frames + " frames at " + s.frame_rate + " fps)";
+      " (cut at A " + s.cut[0] + ", B " + s.cut[1] + " library frames; " + s.n_frames + " frames at " +
+      Number(s.frame_rate.toFixed(3)) + " fps)";
     this.canvas = document.createElement("canvas");
     this.canvas.width = 480;
     this.canvas.height = 360;
