@@ -293,3 +293,47 @@ def test_a_library_without_connections_gets_a_report_that_says_so(browser, spark
     assert browser.find_element(By.ID, "row-count").text.startswith("0 of 0 connections")
     open_page(browser, _url(tmp_path / "site"))
     assert browser.find_element(By.ID, "heading").text == "Library: 2 sequences, 0 connectable pairs"
+
+
+def test_on_a_map_of_one_pixel_cells_the_pointer_names_the_cell_under_it(browser, walk_site, tmp_path):
+    """900 sequences: a cell per CSS pixel, so a pixel's error (the canvas border) names a neighbour."""
+    import shutil
+
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+
+    site = tmp_path / "site"
+    shutil.copytree(walk_site, site)
+    library = _library(walk_site)
+    n = 900
+    rng = np.random.default_rng(0)
+    order = rng.permutation(n).tolist()
+    library["sequences"] = [{**library["sequences"][0], "index": k, "id": f"take_{k:03d}"} for k in range(n)]
+    probes = [(450, 10), (10, 450), (897, 2), (2, 897), (123, 456), (600, 601)]  # (row, column) on the map
+    pairs = sorted({tuple(sorted((order[r], order[c]))) for r, c in probes})
+    library["pairs"] = {"a": [a for a, _ in pairs], "b": [b for _, b in pairs], "connections": [7] * len(pairs),
+                        "families": [2] * len(pairs), "score": [90] * len(pairs)}
+    library["order"], library["featured"] = order, {}
+    (site / "data" / "library.js").write_text(f"WTSJ.library({json.dumps(library)});\n")
+    browser.set_window_size(1300, 1300)  # the whole map in view: pointer offsets are from its in-view centre
+    try:
+        open_page(browser, _url(site))
+        canvas = browser.find_element(By.ID, "library-map")
+        browser.execute_script("arguments[0].scrollIntoView({block: 'start'});", canvas)
+        assert browser.execute_script("return arguments[0].clientWidth;", canvas) == n
+        border = browser.execute_script("return arguments[0].clientLeft;", canvas)
+        half = canvas.size["width"] // 2
+        browser.execute_script("arguments[0].addEventListener('mousemove', e => { window.lastPointer = "
+                               "[e.clientX, e.clientY]; }, true);", canvas)
+        for row, col in probes:
+            ActionChains(browser).move_to_element_with_offset(canvas, border + col - half, border + row - half).perform()
+            # The cell under the pointer, from where the event says the pointer is and the canvas's geometry.
+            x, y, left, top = browser.execute_script(
+                "const r = arguments[0].getBoundingClientRect(); return [...window.lastPointer, "
+                "r.left + arguments[0].clientLeft, r.top + arguments[0].clientTop];", canvas)
+            at_row, at_col = int(np.floor(y - top)), int(np.floor(x - left))
+            assert abs(at_row - row) <= 1 and abs(at_col - col) <= 1
+            tip = browser.find_element(By.ID, "map-tip").text
+            assert tip.startswith(f"take_{order[at_row]:03d} × take_{order[at_col]:03d}:"), (at_row, at_col, tip)
+    finally:
+        browser.set_window_size(1300, 1000)

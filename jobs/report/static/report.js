@@ -246,14 +246,10 @@ const WTSJ = (() => {
     pictureContext.putImageData(image, 0, 0);
     context.imageSmoothingEnabled = false;
     context.drawImage(picture, 0, 0, size, size);
-    const scale = size / n;
     const tip = document.getElementById("map-tip");
     const at = (event) => {
-      const box = canvas.getBoundingClientRect();
-      const col = Math.floor((event.clientX - box.left) * (canvas.width / box.width) / scale);
-      const row = Math.floor((event.clientY - box.top) * (canvas.height / box.height) / scale);
-      if (row < 0 || col < 0 || row >= n || col >= n) return null;
-      return {row, col, k: cell.get(row * n + col)};
+      const [row, col] = cellUnder(canvas, event, n);
+      return row === null ? null : {row, col, k: cell.get(row * n + col)};
     };
     const lens = document.getElementById("map-lens");
     const lensContext = lens.getContext("2d");
@@ -273,9 +269,9 @@ const WTSJ = (() => {
     lens.addEventListener("click", (event) => {  // a click in the lens opens the pair under it
       if (!lens.dataset.origin) return;
       const [r0, c0, cells] = lens.dataset.origin.split(",").map(Number);
-      const box = lens.getBoundingClientRect();
-      const row = r0 + Math.floor((event.clientY - box.top) / box.height * cells);
-      const col = c0 + Math.floor((event.clientX - box.left) / box.width * cells);
+      const [lensRow, lensCol] = cellUnder(lens, event, cells);
+      if (lensRow === null) return;
+      const row = r0 + lensRow, col = c0 + lensCol;
       const k = cell.get(row * n + col);
       if (k !== undefined) window.location.href = pairLink(order[row], order[col]);
     });
@@ -296,10 +292,20 @@ const WTSJ = (() => {
       const hit = at(event);
       if (hit && hit.k !== undefined) window.location.href = pairLink(order[hit.row], order[hit.col]);
     });
-    canvas.dataset.cell = String(scale);
     document.getElementById("map-legend").textContent = "Colour: log(1 + connections), from 1 (dark) to " +
       most + " (bright). Grey: no connection. " + n + " × " + n + " sequences; the lens beside the map " +
       "enlarges the cells around the pointer.";
+  }
+
+  // The cell of an n x n grid drawn over a canvas's content box under the pointer: [row, col],
+  // or [null, null] outside. From the event's client position and the box's geometry (offsetX/Y
+  // are rounded to whole pixels, which is a whole cell on a map of a cell per pixel).
+  function cellUnder(canvas, event, n) {
+    const box = canvas.getBoundingClientRect();
+    const x = (event.clientX - box.left - canvas.clientLeft) / canvas.clientWidth;
+    const y = (event.clientY - box.top - canvas.clientTop) / canvas.clientHeight;
+    if (x < 0 || y < 0 || x >= 1 || y >= 1) return [null, null];
+    return [Math.floor(y * n), Math.floor(x * n)];
   }
 
   // A dark-blue to yellow ramp (viridis-like), t in [0, 1].
@@ -483,11 +489,11 @@ const WTSJ = (() => {
     /** The sequence page's rows (all, and those the filters keep), for tests and the console. */
     rows() { return state.rows.map(({partner, ...row}) => row); },
     visibleRows() { return state.visible.map(({partner, ...row}) => row); },
-    mapCell(i, j) {  // the canvas position (CSS pixels) of the cell of sequences i, j
+    mapCell(i, j) {  // the centre of the cell of sequences i (row), j (column), in CSS pixels from the canvas's outer corner
       const canvas = document.getElementById("library-map");
       const position = library.order.indexOf(i), other = library.order.indexOf(j);
-      const scale = canvas.getBoundingClientRect().width / library.sequences.length;
-      return {x: (other + 0.5) * scale, y: (position + 0.5) * scale};
+      const scale = canvas.clientWidth / library.sequences.length;
+      return {x: canvas.clientLeft + (other + 0.5) * scale, y: canvas.clientTop + (position + 0.5) * scale};
     },
     start(page) {
       setUpSearch();
