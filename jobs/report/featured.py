@@ -23,7 +23,7 @@ from jobs.results import QueryError, read_features
 from jobs.serving.plots import pair_figure
 from jobs.serving.preview import drawn_bones, preview_frames
 from jobs.serving.splice import default_output, splice_sequences
-from wtsj_core import best_cut, best_path
+from wtsj_core import best_cut, best_path, score_and_time_scale
 
 # Why a splice cannot be made (the pair's page shows the message instead of a player).
 UNSPLICEABLE = (QueryError, ValueError, OSError)  # ValueError: SpliceError, MocapParseError
@@ -105,7 +105,7 @@ def write_featured_pair(out, catalog, a: int, b: int, rows: dict, site: Path, *,
         path, cost = best_path(A, B, interval, params.eps)
         cut = best_cut(A, B, path)
         families.append({"family": int(rows["family"][k]), "connection": list(interval),
-                         "score": int(min(interval[1] - interval[0], interval[3] - interval[2]) + 1),
+                         "score": int(score_and_time_scale(*interval)[0]),
                          "members": int(np.count_nonzero(rows["family"] == rows["family"][k])),
                          "cut": [int(cut[0]), int(cut[1])], "mean_distance": float(cost / len(path))})
     families.sort(key=lambda f: f["family"])
@@ -131,8 +131,7 @@ def write_featured_pair(out, catalog, a: int, b: int, rows: dict, site: Path, *,
 
 def _splice(out, params, ids, family: int, output: Path, seconds: float,
             blend_seconds: float) -> tuple[dict, list[str]]:
-    result = splice_sequences(out, ids[0], ids[1], output, family=family, blend_seconds=blend_seconds, eps=params.eps,
-                              l=params.l, delta=params.delta)
+    result = splice_sequences(out, ids[0], ids[1], output, family=family, blend_seconds=blend_seconds, params=params)
     files = [output.name]
     if result.skeleton is not None:  # an AMC file needs its ASF beside it
         shutil.copyfile(result.skeleton, output.parent / result.skeleton.name)

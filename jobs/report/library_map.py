@@ -9,8 +9,29 @@ from __future__ import annotations
 
 import numpy as np
 
+from wtsj_core import score_and_time_scale
+
 # Above this many sequences the clustering's dense distance matrix is not built: id order.
 MAX_CLUSTERED = 6000
+
+
+def pair_starts(connections: dict) -> np.ndarray:
+    """The first row of each pair's connections.
+
+    Parameters
+    ----------
+    connections : dict of str to ndarray
+        :attr:`jobs.report.catalog.Catalog.connections` (sorted by pair).
+
+    Returns
+    -------
+    ndarray of int64
+        Increasing row numbers, one per pair; a pair's rows end where the next pair's start.
+    """
+    a, b = connections["a"], connections["b"]
+    if not len(a):
+        return np.zeros(0, dtype=np.int64)
+    return np.flatnonzero(np.r_[True, (a[1:] != a[:-1]) | (b[1:] != b[:-1])])
 
 
 def pair_summary(connections: dict) -> dict[str, np.ndarray]:
@@ -30,8 +51,9 @@ def pair_summary(connections: dict) -> dict[str, np.ndarray]:
     a, b = connections["a"], connections["b"]
     if not len(a):
         return {k: np.zeros(0, dtype=np.int64) for k in ("a", "b", "connections", "families", "score")}
-    starts = np.flatnonzero(np.r_[True, (a[1:] != a[:-1]) | (b[1:] != b[:-1])])
-    score = np.minimum(connections["a_end"] - connections["a_start"], connections["b_end"] - connections["b_start"]) + 1
+    starts = pair_starts(connections)
+    score, _ = score_and_time_scale(connections["a_start"], connections["a_end"], connections["b_start"],
+                                    connections["b_end"])
     return {"a": a[starts], "b": b[starts], "connections": np.diff(np.r_[starts, len(a)]),
             "families": np.maximum.reduceat(connections["family"], starts) + 1,
             "score": np.maximum.reduceat(score, starts)}

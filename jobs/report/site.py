@@ -31,7 +31,7 @@ import numpy as np
 
 from jobs.report.catalog import CONNECTION_FIELDS, Catalog, read_catalog
 from jobs.report.featured import write_featured_pair
-from jobs.report.library_map import pair_summary, similarity_order
+from jobs.report.library_map import pair_starts, pair_summary, similarity_order
 from jobs.results import QueryError, read_features, resolve_sequence_id
 from jobs.serving.plots import FAMILY_COLORS
 
@@ -219,10 +219,9 @@ def _write_tiles(site: Path, connections: dict, side: int) -> None:
     if not len(a):
         return
     values = np.stack([connections[k] for k in CONNECTION_FIELDS[2:]], axis=1)
-    pair_starts = np.flatnonzero(np.r_[True, (a[1:] != a[:-1]) | (b[1:] != b[:-1])])
-    pair_ends = np.r_[pair_starts[1:], len(a)]
+    starts = pair_starts(connections)
     tiles: dict[str, list[str]] = {}
-    for start, end in zip(pair_starts.tolist(), pair_ends.tolist()):
+    for start, end in zip(starts.tolist(), np.r_[starts[1:], len(a)].tolist()):
         i, j = int(a[start]), int(b[start])
         rows = json.dumps(values[start:end].reshape(-1).tolist(), separators=(",", ":"))
         tiles.setdefault(f"{i // side}-{j // side}", []).append(f"[{i},{j},{rows}]")

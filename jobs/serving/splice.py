@@ -393,7 +393,8 @@ def blend_frame_count(blend_seconds: float, frame_rate: float) -> int:
 
 def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, number: int | None = None,
                      blend_frames: int | None = None, blend_seconds: float = 0.25, fixed_blend: bool = False,
-                     joint_map=None, up: str | None = None, eps=None, l=None, delta=None) -> SpliceResult:
+                     joint_map=None, up: str | None = None, eps=None, l=None, delta=None,
+                     params=None) -> SpliceResult:
     """Write the motion that plays ``a`` up to the cut and continues with ``b``.
 
     Parameters
@@ -423,6 +424,10 @@ def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, 
         finds each file's own (:func:`wtsj_core.mocap.detect_up_axis`); A's and B's must agree.
     eps, l, delta : optional
         Parameter set.
+    params : RunParams, optional
+        The parameter set already resolved (:func:`jobs.results.resolve_run`), instead of
+        ``eps``, ``l``, ``delta``: a caller making many splices reads the runs once, and every
+        splice sees the same library.
 
     Returns
     -------
@@ -438,7 +443,10 @@ def splice_sequences(out, a: str, b: str, output, *, family: int | None = None, 
     MocapParseError
         A source file that no longer parses, or a joint map that misses a body point.
     """
-    params = resolve_run(out, eps, l, delta)
+    if params is None:
+        params = resolve_run(out, eps, l, delta)
+    elif (eps, l, delta) != (None, None, None):
+        raise ValueError("give a resolved parameter set or eps, l and delta, not both")
     library = library_ids(out, params)
     a, b = (resolve_sequence_id(out, name, params, library) for name in (a, b))
     sources = checked_sources(out, a, b, params, family=family, number=number)
