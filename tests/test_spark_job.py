@@ -4,6 +4,7 @@ from __future__ import annotations
 import shutil
 
 import numpy as np
+import pyarrow as pa
 
 from jobs.pipeline.run import run_all_pairs
 from jobs.results import read_table
@@ -33,11 +34,19 @@ def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_dir, tmp_path):
     done = runs[runs.status == "done"].iloc[0]
     assert (done.pairs_refined, done.connections) == (summary.pairs_refined, summary.connections)
     stages = {s["stage"]: s for s in done.stages}
-    assert list(stages) == ["plan", "ingest", "summarize", "grid", "filter + join", "write", "mark joined"]
+    assert list(stages) == ["plan", "ingest", "summarize", "grid", "filter + join + write", "mark joined"]
     assert stages["ingest"]["rows_out"] == 24 and stages["grid"]["rows_out"] == 24  # sequences with cells
-    assert stages["filter + join"]["rows_in"] == summary.pairs_after_grid
-    assert stages["write"]["rows_out"] == summary.connections and stages["mark joined"]["rows_out"] == 24
+    assert stages["filter + join + write"]["rows_in"] == summary.pairs_after_grid
+    assert stages["filter + join + write"]["rows_out"] == summary.connections
+    assert stages["mark joined"]["rows_out"] == 24
     assert 0 < sum(s["seconds"] for s in done.stages) <= done.seconds <= summary.seconds
+    # The connections keep file statistics of the columns readers skip files by, and only those.
+    from deltalake import DeltaTable
+
+    added = DeltaTable(str(tmp_path / "out" / "connections")).get_add_actions(flatten=True)
+    added = pa.table(added).to_pydict()
+    stats = {c.split(".", 1)[1] for c in added if c.startswith("min.")}
+    assert stats == {"eps", "l", "delta", "run_id"} and set(added["min.run_id"]) == {done.run_id}
 
 
 def test_job_families_and_representatives_equal_the_references_per_pair(cmu_dir, tmp_path, spark):

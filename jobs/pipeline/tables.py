@@ -6,6 +6,10 @@ from pathlib import Path
 from jobs.runtime.storage import delta_location, is_object_store, table_location
 
 TABLES = ("sequences", "blocks", "connections", "joined", "runs")
+# Table properties set when an append creates the table. The connections keep file statistics
+# only of the columns readers skip files by (the parameter set and the run): every file of a run
+# spans nearly the whole id range, and statistics of the other columns cost a third of the write.
+CREATE_PROPERTIES = {"connections": {"delta.dataSkippingStatsColumns": "eps,l,delta,run_id"}}
 
 
 def table_path(out: str | Path, name: str) -> str:
@@ -64,24 +68,52 @@ def read_metadata(out, name: str, columns: list[str], filters=None):
 
 
 def append(df, out, name: str) -> int:
-    """Append ``df`` to the Delta table ``out/name`` in one transaction (created if missing).
+    """Append ``df`` to the Delta table ``out/name`` in one transaction (created if missing, with
+    its :data:`CREATE_PROPERTIES`).
 
     Returns
     -------
     int
-        Rows written, from the commit's ``numOutputRows`` (-1 if the commit does not say). The
-        run holds the folder's lease, so the latest commit is its own.
+        Rows written: the commit's ``numOutputRows`` (-1 if the commit does not say), or 0 when
+        nothing was committed (Delta records no commit for an empty append). The run holds the
+        folder's lease, so a new latest commit is its own.
     """
-    from deltalake import DeltaTable
-
     path = table_path(out, name)
-    df.write.format("delta").mode("append").save(path)
+    before = _latest_version(out, name)
+    writer = df.write.format("delta").mode("append")
+    for key, value in CREATE_PROPERTIES.get(name, {}).items():
+        writer = writer.option(key, value)  # Delta applies them only when the append creates the table
+    writer.save(path)
+    if before == -1:
+        return -1
     try:
-        uri, options = delta_location(out, name)
-        metrics = next(iter(DeltaTable(uri, storage_options=options).history(1))).get("operationMetrics") or {}
+        table = _delta_rs_table(out, name)
+        if table is None or (before is not None and table.version() == before):
+            return 0
+        metrics = next(iter(table.history(1))).get("operationMetrics") or {}
         return int(metrics.get("numOutputRows", -1))
     except Exception:  # noqa: BLE001  (a report only)
         return -1
+
+
+def _delta_rs_table(out, name: str):
+    from deltalake import DeltaTable
+
+    from jobs.results import has_table
+
+    if not has_table(out, name):
+        return None
+    uri, options = delta_location(out, name)
+    return DeltaTable(uri, storage_options=options)
+
+
+def _latest_version(out, name: str) -> int | None:
+    # The table's latest version, None if there is no table yet, -1 if it cannot be read.
+    try:
+        table = _delta_rs_table(out, name)
+    except Exception:  # noqa: BLE001  (a report only: the append then says -1)
+        return -1
+    return None if table is None else table.version()
 
 
 def delete_where(spark, out, name: str, condition: str) -> None:
