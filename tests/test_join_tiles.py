@@ -30,8 +30,8 @@ def test_each_join_task_gets_exactly_one_tile(spark, tmp_path):
     from pyspark.sql import functions as F
 
     # 12 jittered copies of one walk in one grid cell: every pair is a candidate, passes the
-    # pre-test and connects, so every pair has a result row, in the task of its tile (mapInPandas
-    # is narrow), and each task counts the candidates of its own tile.
+    # pre-test and connects, so every pair has connection rows, in the task of its tile
+    # (mapInArrow is narrow), and each task counts the pairs of its own tile.
     rng = np.random.default_rng(3)
     walk = random_walk(rng, 40, 30, 0.02)
     features = {f"s{k:02d}": walk + rng.normal(scale=0.002, size=walk.shape) for k in range(12)}
@@ -40,13 +40,18 @@ def test_each_join_task_gets_exactly_one_tile(spark, tmp_path):
     pairs = list(itertools.combinations(sorted(features), 2))
     g = tile_groups(4)
     cells = spark.createDataFrame([(s, 1, ["0,0"]) for s in features], SEQUENCE_CELLS)
-    results = join_tiles(cells, str(out), 0.25, 20, 0.1, "flood", g, {"r0"})
+    found, counts = join_tiles(cells, str(out), 0.25, 20, 0.1, "flood", g, {"r0"})
     group = {r.seq_id: r.grp for r in cells.select("seq_id", F.pmod(F.hash("seq_id"), F.lit(g)).alias("grp")).collect()}
-    rows = results.select(F.spark_partition_id().alias("task"), "seq_a", "seq_b", "pair_row", "grid_pairs").collect()
-    assert results.rdd.getNumPartitions() == g * g
-    found = [(r.seq_a, r.seq_b) for r in rows if r.pair_row]
-    assert sorted(found) == pairs
-    assert all(r.task == group[r.seq_a] * g + group[r.seq_b] for r in rows if r.seq_a is not None)
-    counted = {r.task: r.grid_pairs for r in rows if r.seq_a is None}
-    assert sorted(counted) == list(range(g * g))
-    assert counted == {t: sum(1 for a, b in pairs if group[a] * g + group[b] == t) for t in range(g * g)}
+    rows = found.select(F.spark_partition_id().alias("task"), "seq_a", "seq_b").collect()
+    assert found.rdd.getNumPartitions() == g * g
+    assert sorted({(r.seq_a, r.seq_b) for r in rows}) == pairs
+    assert all(r.task == group[r.seq_a] * g + group[r.seq_b] for r in rows)
+    # Each task counts the candidates and pairs of its own tile, once, even when it runs again.
+    tile_pairs = {t: sum(1 for a, b in pairs if group[a] * g + group[b] == t) for t in range(g * g)}
+    tile_rows = {t: sum(1 for r in rows if r.task == t) for t in range(g * g)}
+    expected = {t: {"grid": n, "passed": n, "refined": n, "connectable": n, "connections": tile_rows[t]}
+                for t, n in tile_pairs.items()}
+    assert counts.per_task() == expected
+    assert found.count() == len(rows) and counts.per_task() == expected
+    assert counts.totals() == {"grid": len(pairs), "passed": len(pairs), "refined": len(pairs),
+                               "connectable": len(pairs), "connections": len(rows)}

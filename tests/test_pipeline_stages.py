@@ -165,19 +165,11 @@ def test_join_tiles_equals_naive_join_over_every_pair(spark, tmp_path):
     pairs = list(itertools.combinations(sorted(feats), 2))
     # Every sequence in one grid cell: each pair is a candidate.
     cells = spark.createDataFrame([(s, 2, ["0,0,0"]) for s in feats], SEQUENCE_CELLS)
-    results = join_tiles(cells, str(out), eps, l, delta, "flood", 2, {"r0"})
-    got_rows = connection_rows(results, eps, l, delta, "r1").collect()
-    # One pair row per pair that passed the block-level pre-test; a connectable pair was refined.
-    all_rows = results.collect()
-    assert sum(r.grid_pairs for r in all_rows if r.seq_a is None) == len(pairs)
-    result_rows = [r for r in all_rows if r.seq_a is not None]
-    passed = {(r.seq_a, r.seq_b): r for r in result_rows if r.pair_row}
-    assert sum(r.pair_row for r in result_rows) == len(passed) and set(passed) <= set(pairs)
-    assert {(r.seq_a, r.seq_b) for r in result_rows} == set(passed)
-    # A pair's rows are its connections, or one row without any.
-    for pair, first in passed.items():
-        mine = [r for r in result_rows if (r.seq_a, r.seq_b) == pair]
-        assert all(r.a_start is not None for r in mine) or (len(mine) == 1 and first.a_start is None)
+    found, counts = join_tiles(cells, str(out), eps, l, delta, "flood", 2, {"r0"})
+    got_rows = connection_rows(found, eps, l, delta, "r1").collect()
+    totals = counts.totals()
+    assert totals["grid"] == len(pairs) and totals["connections"] == len(got_rows)
+    assert totals["connectable"] <= totals["refined"] <= totals["passed"] <= len(pairs)
 
     expected = set()
     for a, b in pairs:
@@ -189,8 +181,16 @@ def test_join_tiles_equals_naive_join_over_every_pair(spark, tmp_path):
     got = [(r.seq_a, r.seq_b, r.a_start, r.a_end, r.b_start, r.b_end) for r in got_rows]
     assert len(got) == len(set(got)), "duplicate connection rows"
     assert set(got) == expected
-    for a, b, *_ in expected:
-        assert passed[(a, b)].refined and passed[(a, b)].a_start is not None
+    assert totals["connectable"] == len({(a, b) for a, b, *_ in expected})
+    # The tasks' counts equal the pre-test and the join run pair by pair, outside Spark.
+    from wtsj_core import join_sequences, summarize
+    from wtsj_core.blockwise import block_candidates
+
+    summaries = {s: summarize(f.astype(np.float64), delta) for s, f in feats.items()}
+    passing = [(a, b) for a, b in pairs if block_candidates(summaries[a], summaries[b], eps, l) is not None]
+    refined = [(a, b) for a, b in passing
+               if join_sequences(feats[a].astype(np.float64), feats[b].astype(np.float64), eps, l, delta=delta)[1].regions]
+    assert (totals["passed"], totals["refined"]) == (len(passing), len(refined)) and len(refined) < len(pairs)
     for r in got_rows:
         a_len, b_len = r.a_end - r.a_start + 1, r.b_end - r.b_start + 1
         assert r.score == min(a_len, b_len) and r.score >= l

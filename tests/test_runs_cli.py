@@ -5,7 +5,7 @@ import json
 
 from jobs.results import read_table
 
-STAGES = ["plan", "ingest", "summarize", "grid", "filter + join", "write", "mark joined"]
+STAGES = ["plan", "ingest", "summarize", "grid", "filter + join + write", "mark joined"]
 
 
 def test_runs_lists_the_done_run_with_its_counts(sample_results, sample_expected, cli):
@@ -31,7 +31,7 @@ def test_runs_with_stages_and_as_json(sample_results, cli):
     assert [s["stage"] for s in records[0]["stages"]] == STAGES
     assert 0 < sum(s["seconds"] for s in records[0]["stages"]) <= records[0]["seconds"]
     code, one, _ = cli("runs", records[0]["run_id"], "--out", sample_results)
-    assert code == 0 and "filter + join" in one
+    assert code == 0 and "filter + join + write" in one
 
 
 def test_runs_errors_are_one_line(sample_results, tmp_path, cli):

@@ -158,7 +158,7 @@ RUN_POINTS = [
     ("after-recovery", 1),  # nothing written yet
     ("after-append:runs", 1),  # the 'started' row
     ("after-append:runs", 0),  # recovery of that run: its 'aborted' row (its rows stay until a run finishes)
-    ("after-append:sequences", 1), ("after-append:blocks", 1),  # after-grid, after-filter: same files
+    ("after-append:sequences", 1), ("after-append:blocks", 1),  # after-summarize, after-grid: same files
     ("after-append:connections", 1), ("after-append:joined", 1),
     ("after-append:runs", 2),  # the 'done' row: from here on the run counts
 ]

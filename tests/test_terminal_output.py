@@ -110,7 +110,7 @@ def test_a_terminal_run_shows_the_ui_progress_stages_and_summary_and_nothing_of_
     lines = screen_lines(text)
     assert any(re.fullmatch(r"Spark UI: https?://\S+", line) for line in lines), text
     assert PROGRESS.search(text), "no progress bar:\n" + text
-    assert {"plan", "write"} <= {m.group(0).split(":")[0].strip() for m in STAGE_LINE.finditer("\n".join(lines))}, text
+    assert {"plan", "filter + join + write"} <= {m.group(0).split(":")[0].strip() for m in STAGE_LINE.finditer("\n".join(lines))}, text
     assert any(re.fullmatch(r"run \S+: done", line) for line in lines), text
     assert any(line.startswith("  connectable pairs: ") for line in lines), text
     # Nothing else: every line is one of the product's own.

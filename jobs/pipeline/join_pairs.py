@@ -1,4 +1,5 @@
-"""Stage 4: the block-level filter and the block-wise l-epsilon-join of each candidate pair (``mapInArrow``).
+"""Stage 4: the block-level filter, the block-wise l-epsilon-join of each candidate pair, and the
+connections it finds, in one pass (``mapInArrow`` into the ``connections`` append).
 
 One task per tile of the all-pairs square (:mod:`jobs.pipeline.tiles`): it receives the cell rows
 of two sequence groups, enumerates their grid candidates itself
@@ -8,10 +9,12 @@ current files only, see :func:`jobs.results.read_arrow`), checks and summarizes 
 keeps them for all its pairs. The candidates meet the block-level pre-test in one compiled call
 per chunk (:meth:`wtsj_core.blockwise.BlockBank.candidates`, on block references alone); the pairs
 that pass are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from the block matrix
-and regions the pre-test kept. One result row per pair that passed says whether the frame-level
-filter left anything to refine and holds its connections; one more row per task counts its grid
-candidates. The rows go back to Spark as Arrow batches built column by column (the sequence ids by
-position, then one ``take``), not through pandas.
+and regions the pre-test kept.
+
+A task yields its connections only, as Arrow batches built column by column (the sequence ids by
+position, then one ``take``), which the job appends to the ``connections`` table as they come: no
+cached copy of 2.6 M rows between the join and the write. How many pairs each step kept goes back
+through :class:`TileCounts`, keyed by the task, so a retried task replaces its own counts.
 """
 from __future__ import annotations
 
@@ -24,10 +27,9 @@ from wtsj_core import pair_transitions, score_and_time_scale
 
 from .grid_join import tile_candidates
 
-PAIR_RESULTS = ("seq_a string, ver_a int, seq_b string, ver_b int, pair_row boolean, refined boolean, "
-                "a_start int, a_end int, b_start int, b_end int, score int, time_scale double, family int, "
-                "representative boolean, grid_pairs long")
-_CONNECTION_COLUMNS = ("a_start", "a_end", "b_start", "b_end", "score", "time_scale", "family", "representative")
+TILE_CONNECTIONS = ("seq_a string, ver_a int, seq_b string, ver_b int, a_start int, a_end int, b_start int, "
+                    "b_end int, score int, time_scale double, family int, representative boolean")
+COUNTS = ("grid", "passed", "refined", "connectable", "connections")
 
 
 def _features_of(out: str, seq_ids, versions: dict, runs) -> dict[str, np.ndarray]:
@@ -39,6 +41,47 @@ def _features_of(out: str, seq_ids, versions: dict, runs) -> dict[str, np.ndarra
     if missing:
         raise RuntimeError(f"sequences missing from {out}/sequences: {sorted(missing)[:5]}")
     return features
+
+
+class TileCounts:
+    """The join stage's pair counts, gathered from its tasks through a Spark accumulator.
+
+    Each task adds its counts (:data:`COUNTS`: grid candidates, pairs that passed the block-level
+    pre-test, pairs refined, connectable pairs, connections) under its partition index. A task
+    that runs again (a retry, a recomputed stage) replaces its own entry, so every tile counts once.
+
+    Parameters
+    ----------
+    spark_context : pyspark.SparkContext
+    """
+
+    def __init__(self, spark_context):
+        from pyspark.accumulators import AccumulatorParam
+
+        class ByTask(AccumulatorParam):
+            def zero(self, value):
+                return {}
+
+            def addInPlace(self, value, other):
+                value.update(other)
+                return value
+
+        self._accumulator = spark_context.accumulator({}, ByTask())
+
+    def add(self, counts: dict) -> None:
+        """Record this task's counts (called inside a task)."""
+        from pyspark import TaskContext
+
+        self._accumulator.add({TaskContext.get().partitionId(): {k: int(counts[k]) for k in COUNTS}})
+
+    def per_task(self) -> dict[int, dict]:
+        """``partition index -> counts`` of every task that finished so far (on the driver)."""
+        return dict(self._accumulator.value)
+
+    def totals(self) -> dict[str, int]:
+        """Each of :data:`COUNTS` summed over the finished tasks (on the driver)."""
+        tasks = self._accumulator.value.values()
+        return {k: sum(task[k] for task in tasks) for k in COUNTS}
 
 
 def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str, groups: int, runs,
@@ -68,11 +111,9 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
 
     Returns
     -------
-    pyspark.sql.DataFrame
-        :data:`PAIR_RESULTS` rows: one per maximal l-connection, and one with null connection
-        columns per pair that passed and found none; ``pair_row`` is True on one row of each pair
-        that passed, ``refined`` when the frame-level filter kept a region (the pair was refined).
-        One row per task with null ``seq_a`` holds ``grid_pairs``, its count of grid candidates.
+    (pyspark.sql.DataFrame, TileCounts)
+        :data:`TILE_CONNECTIONS` rows, one per maximal l-connection (``seq_a < seq_b``), and the
+        counts, which fill in as an action runs the frame's tasks.
     """
     from wtsj_core import join_trusted, summarize
     from wtsj_core.blockwise import BlockBank
@@ -85,17 +126,15 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
 
     runs = sorted(runs)
     storage = current_settings() if is_object_store(out) else None  # the driver's, for the tasks' reads
+    counts = TileCounts(cells_df.sparkSession.sparkContext)
 
     def join_tile(batches: Iterator) -> Iterator:
         if storage is not None:
             use_settings(storage)
         rows, chunks = tile_candidates((batch.to_pandas() for batch in batches), groups, only_new)
-        if rows.empty:
-            return
         chunks = list(chunks)  # bounded by a tile's pairs; tells which features the task needs
-        grid_pairs = sum(len(found) for found in chunks)
-        results = _PairResults(family_tolerance)
-        names, name_versions = np.zeros(0, dtype=object), np.zeros(0, dtype=np.int32)
+        found = _TileConnections(family_tolerance)
+        grid_pairs = sum(len(pairs) for pairs in chunks)
         if grid_pairs:
             ids = rows.seq_id.to_numpy(dtype=object)
             needed = np.unique(np.concatenate(chunks).ravel())
@@ -108,103 +147,83 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
             prepared = [(P, summarize(P, delta), frames32(P))
                         for P in (check_sequence(features[name], name) for name in names)]
             bank = BlockBank([summary for _, summary, _ in prepared])
-            for found in chunks:
-                a, b = position[found[:, 0]], position[found[:, 1]]
+            for pairs in chunks:
+                a, b = position[pairs[:, 0]], position[pairs[:, 1]]
                 for x, y, blocks in zip(a, b, bank.candidates(a, b, eps, l)):
                     if blocks is None:
                         continue
                     (P, sP, P32), (Q, sQ, Q32) = prepared[x], prepared[y]
                     found_rows, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method, blocks=blocks,
                                                      frames32=(P32, Q32))
-                    results.add(x, y, stats.regions > 0, P, Q, found_rows, eps)
-        if results.pairs:
-            yield from results.batches(names, name_versions)
-        yield _tile_row(grid_pairs)
+                    found.add(x, y, stats.regions > 0, P, Q, found_rows, eps)
+            yield from found.batches(names, name_versions)
+        counts.add({"grid": grid_pairs, **found.counts()})
 
-    return tile_sequences(cells_df, groups).mapInArrow(join_tile, PAIR_RESULTS)
+    return tile_sequences(cells_df, groups).mapInArrow(join_tile, TILE_CONNECTIONS), counts
 
 
-_ARROW_TYPES = {"string": pa.string(), "int": pa.int32(), "long": pa.int64(), "boolean": pa.bool_(),
-                "double": pa.float64()}
-_ARROW_SCHEMA = pa.schema([(name, _ARROW_TYPES[kind]) for name, kind in (c.split() for c in PAIR_RESULTS.split(", "))])
+_ARROW_TYPES = {"string": pa.string(), "int": pa.int32(), "boolean": pa.bool_(), "double": pa.float64()}
+_ARROW_SCHEMA = pa.schema([(name, _ARROW_TYPES[kind])
+                           for name, kind in (c.split() for c in TILE_CONNECTIONS.split(", "))])
 _BATCH_ROWS = 1 << 16  # rows per Arrow batch handed to Spark
 
 
-def _tile_row(grid_pairs: int) -> pa.RecordBatch:
-    # The task's count of grid candidates, on a row with no pair.
-    columns = {field.name: pa.nulls(1, field.type) for field in _ARROW_SCHEMA}
-    columns |= {"pair_row": pa.array([False]), "refined": pa.array([False]),
-                "grid_pairs": pa.array([int(grid_pairs)], pa.int64())}
-    return pa.RecordBatch.from_arrays([columns[field.name] for field in _ARROW_SCHEMA], schema=_ARROW_SCHEMA)
-
-
-class _PairResults:
-    """The PAIR_RESULTS rows of one task, kept as column arrays until the task ends."""
+class _TileConnections:
+    """The connections of one task, kept as column arrays until the task ends, and its pair counts."""
 
     def __init__(self, tolerance: int):
         self.tolerance = tolerance  # the family tolerance in frames
-        self.pairs = 0
-        self._keys: list[tuple] = []  # (a, b, refined, rows of the pair, found any)
+        self.passed = self.refined = 0
+        self._pairs: list[tuple] = []  # (a, b, connections) of each connectable pair
         self._rows: list[np.ndarray] = []
-        self._extra: list[np.ndarray] = []  # score, family, representative as int64 columns
+        self._extra: list[np.ndarray] = []  # score, family, representative as int32 columns
         self._scales: list[np.ndarray] = []
 
     def add(self, a: int, b: int, refined: bool, P, Q, rows: np.ndarray, eps: float) -> None:
         """Add one pair (positions ``a``, ``b`` in the task's names) that passed the pre-test, with
         its maximal connections (possibly none)."""
-        self.pairs += 1
+        self.passed += 1
+        self.refined += bool(refined)
         if len(rows):
             families, representative = pair_transitions(P, Q, rows, eps, self.tolerance)
             score, time_scale = score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
-            self._rows.append(rows)
-            self._extra.append(np.stack([score, families, representative], axis=1).astype(np.int64))
+            self._pairs.append((a, b, len(rows)))
+            self._rows.append(np.asarray(rows, dtype=np.int32))
+            self._extra.append(np.stack([score, families, representative], axis=1).astype(np.int32))
             self._scales.append(np.asarray(time_scale, dtype=np.float64))
-        self._keys.append((a, b, refined, max(1, len(rows)), len(rows) > 0))
+
+    def counts(self) -> dict[str, int]:
+        """Pairs that passed, were refined and connect, and connections, added so far."""
+        return {"passed": self.passed, "refined": self.refined, "connectable": len(self._pairs),
+                "connections": int(sum(n for _, _, n in self._pairs))}
 
     def batches(self, names: np.ndarray, versions: np.ndarray) -> list[pa.RecordBatch]:
-        """All rows added so far as Arrow batches: one row per connection, one per pair without any.
+        """The connections added so far as :data:`TILE_CONNECTIONS` Arrow batches.
 
         ``names`` and ``versions`` give each task position's sequence id and version.
         """
-        keys = np.array(self._keys, dtype=np.int64).reshape(-1, 5)
-        counts = keys[:, 3]
-        found = np.repeat(keys[:, 4].astype(bool), counts)
-        pair_row = np.zeros(len(found), dtype=bool)
-        pair_row[np.cumsum(counts) - counts] = True
-        rows = np.zeros((len(found), 4), dtype=np.int64)
-        extra = np.zeros((len(found), 3), dtype=np.int64)
-        scales = np.zeros(len(found))
-        if self._rows:
-            rows[found] = np.concatenate(self._rows)
-            extra[found] = np.concatenate(self._extra)
-            scales[found] = np.concatenate(self._scales)
-        missing = ~found
-        a, b = np.repeat(keys[:, 0], counts), np.repeat(keys[:, 1], counts)
+        if not self._pairs:
+            return []
+        pairs = np.array(self._pairs, dtype=np.int64)
+        a, b = np.repeat(pairs[:, 0], pairs[:, 2]), np.repeat(pairs[:, 1], pairs[:, 2])
+        rows, extra = np.concatenate(self._rows), np.concatenate(self._extra)
         # Ids by position, then one take: much cheaper than converting a Python string per row.
         id_array = pa.array(names, type=pa.string())
-        columns = {
-            "seq_a": id_array.take(pa.array(a)), "ver_a": pa.array(versions[a]),
-            "seq_b": id_array.take(pa.array(b)), "ver_b": pa.array(versions[b]),
-            "pair_row": pa.array(pair_row), "refined": pa.array(np.repeat(keys[:, 2].astype(bool), counts)),
-            **{name: pa.array(rows[:, c].astype(np.int32), mask=missing)
-               for c, name in enumerate(_CONNECTION_COLUMNS[:4])},
-            "score": pa.array(extra[:, 0].astype(np.int32), mask=missing),
-            "time_scale": pa.array(scales, mask=missing),
-            "family": pa.array(extra[:, 1].astype(np.int32), mask=missing),
-            "representative": pa.array(extra[:, 2].astype(bool), mask=missing),
-            "grid_pairs": pa.nulls(len(found), pa.int64()),
-        }
-        batch = pa.RecordBatch.from_arrays([columns[field.name] for field in _ARROW_SCHEMA], schema=_ARROW_SCHEMA)
-        return [batch.slice(k, _BATCH_ROWS) for k in range(0, len(found), _BATCH_ROWS)]
+        columns = [id_array.take(pa.array(a)), pa.array(versions[a]), id_array.take(pa.array(b)),
+                   pa.array(versions[b]), *(pa.array(rows[:, c]) for c in range(4)), pa.array(extra[:, 0]),
+                   pa.array(np.concatenate(self._scales)), pa.array(extra[:, 1]),
+                   pa.array(extra[:, 2].astype(bool))]
+        batch = pa.RecordBatch.from_arrays(columns, schema=_ARROW_SCHEMA)
+        return [batch.slice(k, _BATCH_ROWS) for k in range(0, len(a), _BATCH_ROWS)]
 
 
-def connection_rows(pair_results_df, eps: float, l: int, delta: float, run_id: str):
-    """The ``connections`` rows of the pair results: one per maximal l-connection found.
+def connection_rows(tile_connections_df, eps: float, l: int, delta: float, run_id: str):
+    """The ``connections`` rows of :func:`join_tiles`' frame: its columns and the parameter set.
 
     Parameters
     ----------
-    pair_results_df : pyspark.sql.DataFrame
-        :data:`PAIR_RESULTS` rows from :func:`join_tiles`.
+    tile_connections_df : pyspark.sql.DataFrame
+        :data:`TILE_CONNECTIONS` rows from :func:`join_tiles`.
     eps, l, delta : float, int, float
         The parameter set, recorded on every row.
     run_id : str
@@ -217,7 +236,6 @@ def connection_rows(pair_results_df, eps: float, l: int, delta: float, run_id: s
     """
     from pyspark.sql import functions as F
 
-    found = pair_results_df.where(F.col("a_start").isNotNull())
-    return found.select(
-        "seq_a", "ver_a", "seq_b", "ver_b", *_CONNECTION_COLUMNS, F.lit(float(eps)).alias("eps"), F.lit(int(l)).alias("l"),
-        F.lit(float(delta)).alias("delta"), F.lit(run_id).alias("run_id"))
+    return tile_connections_df.select(
+        "*", F.lit(float(eps)).alias("eps"), F.lit(int(l)).alias("l"), F.lit(float(delta)).alias("delta"),
+        F.lit(run_id).alias("run_id"))

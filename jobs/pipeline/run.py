@@ -9,8 +9,8 @@ before it, and then:
 2. summarizes the current versions that have no blocks yet;
 3. and 4. joins every sequence not yet joined at its current version under (eps, l, delta)
    against all others (grid join to candidate pairs; per pair the block-level pre-test, then
-   the block-wise join), and appends the connections;
-6. marks those sequences joined and appends its ``done`` row.
+   the block-wise join), its tasks streaming the connections into one append;
+5. marks those sequences joined and appends its ``done`` row.
 
 Nothing a run writes counts until its ``done`` row is committed (see :mod:`jobs.results`), so a
 run that dies anywhere leaves nothing visible; the next run marks it ``aborted`` (which is the whole
@@ -46,8 +46,9 @@ from .runs import RunSummary, mark_aborted, purge_aborted_rows, read_run_log, ru
 
 # Appended tables in run order (the 'runs' log twice: the 'started' and the 'done' row).
 APPENDS = ("runs", "sequences", "blocks", "connections", "joined")
+JOIN_STAGE = "filter + join + write"  # the join's tasks stream their connections into the append
 CHECKPOINTS = (
-    ("after-recovery", "after-ingest", "after-summarize", "after-grid", "after-filter", "after-join")
+    ("after-recovery", "after-ingest", "after-summarize", "after-grid", "after-join")
     + tuple(f"{side}-append:{table}" for table in APPENDS for side in ("before", "after"))
     + ("before-publish",)
 )
@@ -63,6 +64,39 @@ class _Library:
     valid_runs: set = field(default_factory=set)  # runs whose rows count for this run
     ingested: object = None  # this run's checkpointed ingest output, with the blocks it made (or None)
     ingested_ok: set = field(default_factory=set)  # the ok sequences in it
+
+
+class _Background:
+    """One call on its own thread (inheriting the session's thread-local properties).
+
+    :meth:`result` waits for it and returns its value or raises what it raised, a stop at a
+    checkpoint included; :meth:`wait` only waits.
+    """
+
+    def __init__(self, call: Callable[[], object]):
+        from pyspark import InheritableThread
+
+        self._value, self._error = None, None
+
+        def target() -> None:
+            try:
+                self._value = call()
+            except BaseException as exc:  # noqa: BLE001  (handed to the caller by result())
+                self._error = exc
+
+        self._thread = InheritableThread(target, name="wtsj-background", daemon=True)
+        self._thread.start()
+
+    def wait(self) -> None:
+        """Wait until the call has returned or raised."""
+        self._thread.join()
+
+    def result(self):
+        """Wait, then return the call's value or raise its exception."""
+        self.wait()
+        if self._error is not None:
+            raise self._error
+        return self._value
 
 
 def new_run_id() -> str:
@@ -179,8 +213,10 @@ def _run_steps(run: _Run, partitions: int) -> None:
             return
         stage.rows_in = len(plan[3]) + len(plan[4])  # files to ingest, sequences removed
         run.begun = True  # from here on a failure rolls the run back (its rows may be committed)
-        run.append(run_row(run.spark, run.config, run.summary), "runs")
-    library = _ingest_step(run, *plan)
+    # The 'started' row commits while ingest parses (a session's first Delta write is seconds of
+    # mostly idle warm-up); ingest appends nothing before that commit.
+    started = _Background(lambda: run.append(run_row(run.spark, run.config, run.summary), "runs"))
+    library = _ingest_step(run, *plan, started=started)
     run.passed("after-ingest")
     projection = None
     if library.new_ids:
@@ -188,9 +224,7 @@ def _run_steps(run: _Run, partitions: int) -> None:
         run.passed("after-summarize")
         projection, cells = _grid_step(run, library, blocks)
         run.passed("after-grid")
-        results = _filter_and_join_step(run, library, cells, partitions)
-        run.passed("after-filter")
-        _write_connections_step(run, results)
+        _join_step(run, library, cells, partitions)
         run.passed("after-join")
         with run.stage("mark joined") as stage:
             stage.rows_in = len(library.new_ids)
@@ -337,26 +371,32 @@ def plan_ingest(listed: dict, stats: dict, current, rows, ingest_key: str | None
     return to_ingest, removed
 
 
-def _ingest_step(run: _Run, done, current, marks, to_ingest, removed) -> _Library:
+def _ingest_step(run: _Run, done, current, marks, to_ingest, removed, started: "_Background") -> _Library:
     import pandas as pd
 
     from .ingest import ingest, removed_row
 
     frames, ingested = [], None
-    if removed:
-        gone = [removed_row(s, v, src, run.run_id) for s, v, src in removed]
-        frames.append(run.spark.createDataFrame(gone, SEQUENCES))
     with run.stage("ingest") as stage:
         stage.rows_in = len(to_ingest) + len(removed)
-        if to_ingest:
-            # Parsed and summarized once (the blocks while the features are at hand), and kept as a
-            # local checkpoint: the sequences, the blocks and the grid all read that one parse, and
-            # a lost partition fails the run instead of parsing a file again (it may have changed).
-            files = run.spark.createDataFrame(to_ingest, "seq_id string, version int, subject string, source string")
-            storage = run.config.storage if is_object_store(run.config.library) else None
-            ingested = ingest(files, run.run_id, run.config.ingest, delta=run.config.join.delta,
-                              storage=storage).localCheckpoint()
-            frames.insert(0, ingested.select(*column_names(SEQUENCES)))
+        try:
+            if removed:
+                gone = [removed_row(s, v, src, run.run_id) for s, v, src in removed]
+                frames.append(run.spark.createDataFrame(gone, SEQUENCES))
+            if to_ingest:
+                # Parsed and summarized once (the blocks while the features are at hand), and kept
+                # as a local checkpoint: the sequences, the blocks and the grid all read that one
+                # parse, and a lost partition fails the run instead of parsing a file again (it may
+                # have changed).
+                files = run.spark.createDataFrame(to_ingest, "seq_id string, version int, subject string, source string")
+                storage = run.config.storage if is_object_store(run.config.library) else None
+                ingested = ingest(files, run.run_id, run.config.ingest, delta=run.config.join.delta,
+                                  storage=storage).localCheckpoint()
+                frames.insert(0, ingested.select(*column_names(SEQUENCES)))
+        except BaseException:
+            started.wait()  # no append of this run may still be running when it rolls back
+            raise
+        started.result()  # the 'started' row is committed (or the run stops with its failure)
         if frames:
             stage.rows_out = run.append(frames[0] if len(frames) == 1 else frames[0].unionByName(frames[1]),
                                         "sequences")
@@ -473,43 +513,30 @@ def _stored_projection(run: _Run, library: _Library):
     return projection.reshape(dims, -1)
 
 
-def _filter_and_join_step(run: _Run, library: _Library, cells, partitions: int):
-    # Per tile: the grid candidates, the block-level pre-test, then the block-wise join of the survivors.
-    from pyspark.sql import functions as F
-
-    from .join_pairs import join_tiles
+def _join_step(run: _Run, library: _Library, cells, partitions: int) -> None:
+    # Per tile: the grid candidates, the block-level pre-test, the block-wise join of the
+    # survivors; the connections stream from the tasks into one append, and the counts come back
+    # through the tasks' accumulator.
+    from .join_pairs import connection_rows, join_tiles
     from .tiles import tile_groups
 
     j = run.config.join
-    with run.stage("filter + join") as stage:
+    with run.stage(JOIN_STAGE) as stage:
         incremental = len(library.new_ids) < len(library.versions)
         groups = tile_groups(partitions, len(library.versions))
-        results = run.cache.persist(join_tiles(cells, run.out, j.eps, j.l, j.delta, j.method, groups,
-                                               library.valid_runs, only_new=incremental,
-                                               family_tolerance=family_tolerance(run.config.ingest.frame_rate)))
-        first_row = F.col("pair_row").cast("long")
-        counts = results.agg(
-            F.sum("grid_pairs").alias("grid"), F.sum(first_row).alias("passed"),
-            F.sum(first_row * F.col("refined").cast("long")).alias("refined"),
-            F.sum(first_row * F.col("a_start").isNotNull().cast("long")).alias("connectable"),
-            F.count("a_start").alias("connections")).first()
+        found, counts = join_tiles(cells, run.out, j.eps, j.l, j.delta, j.method, groups, library.valid_runs,
+                                   only_new=incremental,
+                                   family_tolerance=family_tolerance(run.config.ingest.frame_rate))
+        written = run.append(connection_rows(found, j.eps, j.l, j.delta, run.run_id), "connections")
+        totals = counts.totals()
+        if written >= 0 and written != totals["connections"]:
+            raise RuntimeError(f"the join's tasks counted {totals['connections']} connections, "
+                               f"the connections commit {written}")
         s = run.summary
-        s.pairs_after_grid = int(counts.grid or 0)
-        s.pairs_after_filter = int(counts.passed or 0)
-        s.pairs_refined, s.connectable_pairs, s.connections = (int(counts.refined or 0), int(counts.connectable or 0),
-                                                               int(counts.connections or 0))
+        s.pairs_after_grid, s.pairs_after_filter = totals["grid"], totals["passed"]
+        s.pairs_refined, s.connectable_pairs, s.connections = (totals["refined"], totals["connectable"],
+                                                               totals["connections"])
         stage.rows_in, stage.rows_out = s.pairs_after_grid, s.connections
-    return results
-
-
-def _write_connections_step(run: _Run, results) -> None:
-    # The connections, appended in one transaction.
-    from .join_pairs import connection_rows
-
-    j = run.config.join
-    with run.stage("write") as stage:
-        stage.rows_in = run.summary.connections
-        stage.rows_out = run.append(connection_rows(results, j.eps, j.l, j.delta, run.run_id), "connections")
 
 
 def _mark_joined_step(run: _Run, library: _Library) -> int:
