@@ -17,8 +17,8 @@ By default the synthetic library is *natural*: the spliced real features as they
 meet walks as in a real library. ``--isolate`` gives every family its own symmetry of the feature
 cube, which makes unrelated families about 1.0 apart (a best case for pruning, not a real one).
 
-Printed for every run: per stage (from ``RunSummary.stages``: ingest, summarize, grid,
-filter + join, write) the seconds, rows in and out, and shuffle bytes; the pairs considered,
+Printed for every run: per stage (from ``RunSummary.stages``: plan, ingest, summarize, grid,
+filter + join + write, mark joined) the seconds, rows in and out, and shuffle bytes; the pairs considered,
 after the grid, after the block-level filter, refined and connectable; refined / connectable;
 frames per second of the job; the peak resident memory of the driver, its JVM and the Python
 workers. Then the *no-pruning loop*: ``wtsj_core.join_sequences`` (block-wise, as the core is

@@ -4,8 +4,9 @@ Usage::
 
     .venv/bin/python benchmarks/plot_stages.py before.json after.json --labels before after -o stages.png
 
-Each bar stacks the stages of the job's first run (plan, ingest, summarize, grid, filter + join,
-write, mark joined); where the file holds the exact-work floor, a marker shows it beside the bar.
+Each bar stacks the stages of the job's first run (plan, ingest, summarize, grid, the join and the
+write of its connections, mark joined); where the file holds the exact-work floor, a marker shows it
+beside the bar. Runs of revisions where the join and the write were separate stages show both.
 """
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-STAGES = ("plan", "ingest", "summarize", "grid", "filter + join", "write", "mark joined")
+STAGES = ("plan", "ingest", "summarize", "grid", "filter + join", "write", "filter + join + write", "mark joined")
 
 
 def plot(runs: list[dict], labels: list[str], out: Path) -> None:

@@ -257,7 +257,9 @@ def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig(), delta
             frame = pd.DataFrame(rows, columns=columns)
             yield frame if delta is None else _with_blocks(frame, delta)
 
-    return files_df.repartition(max(1, files_df.rdd.getNumPartitions())).mapInPandas(parse, schema)
+    # One partition per core, without turning the frame into an RDD to count its partitions (a second).
+    cores = files_df.sparkSession.sparkContext.defaultParallelism
+    return files_df.repartition(max(1, cores)).mapInPandas(parse, schema)
 
 
 def _with_blocks(frame: pd.DataFrame, delta: float) -> pd.DataFrame:
