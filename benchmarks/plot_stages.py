@@ -25,7 +25,7 @@ def plot(runs: list[dict], labels: list[str], out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig, ax = plt.subplots(figsize=(8.5, 4.2))
     colours = plt.get_cmap("tab10").colors
     for x, run in enumerate(runs):
         seconds = {s["stage"]: s["seconds"] for s in run["stages"]}
@@ -43,7 +43,7 @@ def plot(runs: list[dict], labels: list[str], out: Path) -> None:
     ax.set_xticks(range(len(runs)), labels)
     ax.set_ylabel("seconds (2 cores)")
     ax.set_title(f"All-pairs job, {runs[-1].get('sequences', '?')} real trials: seconds per stage")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_ylim(0, max(r["job_seconds"] for r in runs) * 1.15)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
