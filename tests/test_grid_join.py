@@ -289,6 +289,15 @@ def test_each_tile_task_holds_exactly_its_tile(spark, n, partitions):
         assert sorted(mine.tile) == sorted({r * g + c for c in range(g)} | {c * g + r for c in range(g)})
 
 
+def test_a_run_joining_few_pairs_wants_fewer_tiles_but_two_per_core():
+    from jobs.pipeline.tiles import tiles_for_share
+
+    assert tiles_for_share(16, 1.0, 2) == 16 and tiles_for_share(16, 0.5, 2) == 8
+    assert tiles_for_share(16, 0.02, 2) == 4 and tiles_for_share(16, 0.0, 2) == 4
+    assert tiles_for_share(16, 0.3, 8) == 16 and tiles_for_share(4, 0.0, 8) == 4
+    assert tiles_for_share(64, 0.26, 2) == 17 and tile_groups(tiles_for_share(16, 0.02, 2), 968) == 2
+
+
 def test_tile_groups_bound_the_group_size():
     assert tile_groups(8) == 2 and tile_groups(1) == 1 and tile_groups(9) == 3
     assert tile_groups(4, sequences=80_000, max_group=2000) == 40

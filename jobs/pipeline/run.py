@@ -518,12 +518,15 @@ def _join_step(run: _Run, library: _Library, cells, partitions: int) -> None:
     # survivors; the connections stream from the tasks into one append, and the counts come back
     # through the tasks' accumulator.
     from .join_pairs import connection_rows, join_tiles
-    from .tiles import tile_groups
+    from .tiles import tile_groups, tiles_for_share
 
     j = run.config.join
     with run.stage(JOIN_STAGE) as stage:
         incremental = len(library.new_ids) < len(library.versions)
-        groups = tile_groups(partitions, len(library.versions))
+        n = len(library.versions)
+        share = run.summary.pairs_considered / max(1, n * (n - 1) // 2)
+        tiles = tiles_for_share(partitions, share, run.spark.sparkContext.defaultParallelism)
+        groups = tile_groups(tiles, n)
         found, counts = join_tiles(cells, run.out, j.eps, j.l, j.delta, j.method, groups, library.valid_runs,
                                    only_new=incremental,
                                    family_tolerance=family_tolerance(run.config.ingest.frame_rate))

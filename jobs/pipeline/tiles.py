@@ -48,6 +48,31 @@ def tile_groups(partitions: int, sequences: int = 0, max_group: int = MAX_GROUP_
     return max(1, wanted, -(-int(sequences) // max(1, int(max_group))))
 
 
+def tiles_for_share(partitions: int, share: float, cores: int) -> int:
+    """About how many tiles a run wants when it joins only ``share`` of all pairs.
+
+    An incremental run joins the new sequences against the library: a small share of the pairs,
+    yet every tile holding a new sequence reads and prepares both of its groups before its first
+    pair. Fewer, larger tiles then cost less, as long as each core still gets two.
+
+    Parameters
+    ----------
+    partitions : int
+        Tiles wanted for a run that joins every pair.
+    share : float
+        Share of all pairs this run joins, in ``[0, 1]``.
+    cores : int
+        Tasks that run at once.
+
+    Returns
+    -------
+    int
+        ``max(ceil(partitions * share), 2 * cores)``, never more than ``partitions``.
+    """
+    wanted = max(math.ceil(partitions * min(1.0, max(0.0, share))), 2 * max(1, cores))
+    return max(1, min(partitions, wanted))
+
+
 def sequence_group(groups: int):
     """The group of a row's ``seq_id`` as a column: ``pmod(hash(seq_id), g)``."""
     from pyspark.sql import functions as F
