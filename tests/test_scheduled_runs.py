@@ -148,6 +148,26 @@ def stop_at(target):
     return checkpoint
 
 
+def test_a_run_passes_its_points_in_order_with_the_started_row_committed_before_any_other_append(spark, tmp_path):
+    # The 'started' row commits on its own thread while ingest parses; nothing else may be
+    # appended before that commit, so the points a run passes keep the order of a serial run.
+    lib, out = tmp_path / "lib", tmp_path / "out"
+    write_walks(lib, ["o_a", "o_b", "o_c"], seed=5)
+    passed = []
+
+    def record(point):
+        if point == "before-append:runs" and point not in passed:
+            time.sleep(3)  # a slow first commit: ingest finishes long before it
+        passed.append(point)
+
+    assert run_all_pairs(spark, job_config(lib, out), checkpoint=record, log=lambda line: None).status == "done"
+    appends = [f"{side}-append:{table}" for table in ("runs", "sequences") for side in ("before", "after")]
+    assert passed == ["after-recovery", *appends, "after-ingest", "before-append:blocks", "after-append:blocks",
+                      "after-summarize", "after-grid", "before-append:connections", "after-append:connections",
+                      "after-join", "before-append:joined", "after-append:joined", "before-append:runs",
+                      "after-append:runs", "before-publish"]
+
+
 # Where a run may stop, one point per state the files can be in: the run's commits are the only
 # changes on disk, so stopping anywhere between two commits (e.g. after-append:sequences,
 # after-ingest and before-append:blocks) leaves the same files; these points cover every

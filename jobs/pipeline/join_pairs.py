@@ -43,6 +43,18 @@ def _features_of(out: str, seq_ids, versions: dict, runs) -> dict[str, np.ndarra
     return features
 
 
+class _ByTask:
+    """Accumulator parameter of :class:`TileCounts`: dicts merged by key, a later entry replacing an
+    earlier one (``pyspark.accumulators.AccumulatorParam``'s two methods)."""
+
+    def zero(self, value):
+        return {}
+
+    def addInPlace(self, value, other):
+        value.update(other)
+        return value
+
+
 class TileCounts:
     """The join stage's pair counts, gathered from its tasks through a Spark accumulator.
 
@@ -56,17 +68,7 @@ class TileCounts:
     """
 
     def __init__(self, spark_context):
-        from pyspark.accumulators import AccumulatorParam
-
-        class ByTask(AccumulatorParam):
-            def zero(self, value):
-                return {}
-
-            def addInPlace(self, value, other):
-                value.update(other)
-                return value
-
-        self._accumulator = spark_context.accumulator({}, ByTask())
+        self._accumulator = spark_context.accumulator({}, _ByTask())
 
     def add(self, counts: dict) -> None:
         """Record this task's counts (called inside a task)."""
