@@ -207,19 +207,17 @@ def checkreach_and_opens(M, l):
     h, w = A.shape
     max_row, max_col, opens, nodes = reach_and_opens(A, l)
     assert nodes == int(A.sum())
-    assert max_row.shape == max_col.shape == (h + 1, w + 1)
+    assert max_row.shape == max_col.shape == (h, w)
     assert max_row.dtype == max_col.dtype == np.int32 and opens.dtype == np.int64
-    for bound in (max_row, max_col):
-        assert (bound[h, :] == -1).all() and (bound[:, w] == -1).all()
-        assert (bound[:h, :w][A == 0] == -1).all()
+    on = A != 0  # the bounds are defined on the nodes only
     ref_row, ref_col = brute_reach(M)
-    np.testing.assert_array_equal(max_row[:h, :w], ref_row)
-    np.testing.assert_array_equal(max_col[:h, :w], ref_col)
+    np.testing.assert_array_equal(max_row[on], ref_row[on])
+    np.testing.assert_array_equal(max_col[on], ref_col[on])
     assert [tuple(v) for v in opens.tolist()] == brute_startable_opens(M, l, ref_row, ref_col)
     # And exactly what the dense bounds and the diagonal-order scan (the flood's former inputs) give.
     old_row, old_col = reach_bounds(A)
-    np.testing.assert_array_equal(max_row[:h, :w], old_row)
-    np.testing.assert_array_equal(max_col[:h, :w], old_col)
+    np.testing.assert_array_equal(max_row[on], old_row[on])
+    np.testing.assert_array_equal(max_col[on], old_col[on])
     old_opens = diagonal_startable_opens(A, l, old_row, old_col)
     assert old_opens.dtype == opens.dtype and np.array_equal(opens, old_opens)
 

@@ -39,7 +39,7 @@ def reach_bounds(A):
 
 @numba.njit(cache=True, nogil=True)
 def reach_and_opens(A, l):
-    """One backward pass: reach bounds, startable open nodes and the node count of a region.
+    """One backward pass over the runs of nodes: reach bounds, startable open nodes, node count.
 
     Parameters
     ----------
@@ -51,50 +51,67 @@ def reach_and_opens(A, l):
     Returns
     -------
     tuple
-        ``(max_row, max_col, opens, nodes)``: ``(h + 1, w + 1)`` int32 bounds (-1 off the nodes
-        and on the padding row and column), ``(k, 2)`` int64 open nodes that can start an
-        l-connection sorted by ``(i + j, i)``, and the number of nodes.
+        ``(max_row, max_col, opens, nodes)``: ``(h, w)`` int32 bounds, defined on the nodes only
+        (off the nodes they are not written: readers look at nodes), ``(k, 2)`` int64 open
+        nodes that can start an l-connection sorted by ``(i + j, i)``, and the number of nodes.
     """
     h, w = A.shape
-    max_row = np.empty((h + 1, w + 1), dtype=np.int32)
-    max_col = np.empty((h + 1, w + 1), dtype=np.int32)
-    max_row[h, :] = -1
-    max_col[h, :] = -1
+    max_row = np.empty((h, w), dtype=np.int32)
+    max_col = np.empty((h, w), dtype=np.int32)
     # An open node has no left neighbour, so a row holds at most (w + 1) // 2 of them; the buffer
     # is only virtual memory until written.
     found = np.empty((max(0, h - l + 1) * ((max(0, w - l + 1) + 1) // 2), 2), dtype=np.int64)
     count = 0
     nodes = 0
+    minus = np.int32(-1)
+    no_row = np.zeros(w, dtype=np.uint8)  # below the last row: no nodes
     for i in range(h - 1, -1, -1):
-        # Branch-free: off-node entries are -1, so a node's bound is the max over all three
-        # successors; the right neighbour's bound is carried in a local, not re-read from memory.
-        max_row[i, w] = -1
-        max_col[i, w] = -1
+        # Only the nodes are visited, run by run from the right: a node's successors are its right
+        # neighbour in the run (its bound carried in a local) and the nodes below it, which the
+        # row below (already done) holds; off-node cells are never read.
+        a_row = A[i]
+        r_row = max_row[i]
+        c_row = max_col[i]
+        below = i + 1 < h
+        a_next = A[i + 1] if below else no_row
+        r_next = max_row[i + 1] if below else r_row  # never taken where a_next is 0
+        c_next = max_col[i + 1] if below else c_row
         row_i = np.int32(i)
-        right_r = np.int32(-1)
-        right_c = np.int32(-1)
-        diag_r = max_row[i + 1, w]
-        diag_c = max_col[i + 1, w]
-        for j in range(w - 1, -1, -1):
-            down_r = max_row[i + 1, j]
-            down_c = max_col[i + 1, j]
-            best_i = max(max(row_i, down_r), max(diag_r, right_r))
-            best_j = max(max(np.int32(j), down_c), max(diag_c, right_c))
-            on = A[i, j] != 0
-            nodes += on
-            right_r = best_i if on else np.int32(-1)
-            right_c = best_j if on else np.int32(-1)
-            max_row[i, j] = right_r
-            max_col[i, j] = right_c
-            diag_r = down_r
-            diag_c = down_c
-        if i <= h - l:
-            reach_row = i + l - 1
-            for j in range(w - l + 1):
-                if max_row[i, j] >= reach_row and max_col[i, j] >= j + l - 1 and _is_open(A, i, j):
-                    found[count, 0] = i
-                    found[count, 1] = j
-                    count += 1
+        j = w - 1
+        while j >= 0:
+            if a_row[j] == 0:
+                j -= 1
+                continue
+            # A run of nodes ends at column j.
+            right_r = minus
+            right_c = minus
+            if j + 1 < w and a_next[j + 1]:
+                diag_r = r_next[j + 1]
+                diag_c = c_next[j + 1]
+            else:
+                diag_r = minus
+                diag_c = minus
+            e = j
+            while j >= 0 and a_row[j] != 0:
+                j -= 1
+            # The run is columns s..e; s is the only node of it without a left neighbour.
+            s = j + 1
+            nodes += e - s + 1
+            for t in range(e, s - 1, -1):
+                below_on = a_next[t] != 0
+                down_r = r_next[t] if below_on else minus
+                down_c = c_next[t] if below_on else minus
+                right_r = max(max(row_i, down_r), max(diag_r, right_r))
+                right_c = max(max(np.int32(t), down_c), max(diag_c, right_c))
+                r_row[t] = right_r
+                c_row[t] = right_c
+                diag_r = down_r
+                diag_c = down_c
+            if (i <= h - l and s <= w - l and r_row[s] >= i + l - 1 and c_row[s] >= s + l - 1
+                    and _is_open(A, i, s)):
+                found[count, 0] = i
+                found[count, 1] = s
+                count += 1
     keys = np.empty(count, dtype=np.int64)
     for k in range(count):
         keys[k] = (found[k, 0] + found[k, 1]) * h + found[k, 0]
