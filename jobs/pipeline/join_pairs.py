@@ -4,9 +4,10 @@ connections it finds, in one pass (``mapInArrow`` into the ``connections`` appen
 One task per tile of the all-pairs square (:mod:`jobs.pipeline.tiles`): it receives the cell rows
 of two sequence groups, enumerates their grid candidates itself
 (:func:`jobs.pipeline.grid_join.tile_candidates`), and needs the features of those two groups
-only. It reads them from the ``sequences`` Delta table once (through delta-rs, the table's
-current files only, see :func:`jobs.results.read_arrow`), checks and summarizes each once, and
-keeps them for all its pairs. The candidates meet the block-level pre-test in one compiled call
+only. It reads them from the ``sequences`` Delta table (through delta-rs, the table's current
+files only, see :func:`jobs.results.read_arrow`), checks and summarizes each, and keeps them for
+all its pairs; the Python worker keeps them for its next tiles too
+(:mod:`jobs.pipeline.prepared`), so a group is read once per worker, not once per tile. The candidates meet the block-level pre-test in one compiled call
 per chunk (:meth:`wtsj_core.blockwise.BlockBank.candidates`, on block references alone); the pairs
 that pass are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from the block matrix
 and regions the pre-test kept.
@@ -117,11 +118,10 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
         :data:`TILE_CONNECTIONS` rows, one per maximal l-connection (``seq_a < seq_b``), and the
         counts, which fill in as an action runs the frame's tasks.
     """
-    from wtsj_core import join_trusted, summarize
+    from wtsj_core import join_trusted
     from wtsj_core.blockwise import BlockBank
-    from wtsj_core.screened_distance import frames32
-    from wtsj_core.validation import check_sequence
 
+    from .prepared import worker_prepared
     from .tiles import tile_sequences
 
     from jobs.runtime.storage import current_settings, is_object_store, use_settings
@@ -142,12 +142,12 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
             needed = np.unique(np.concatenate(chunks).ravel())
             names, name_versions = ids[needed], rows.version.to_numpy(dtype=np.int32)[needed]
             versions = {str(name): int(version) for name, version in zip(names, name_versions)}
-            features = _features_of(out, versions, versions, runs)
+            # Shared by all the task's pairs, and kept by the worker for its next tiles.
+            made = worker_prepared(out, runs, delta, versions,
+                                   lambda wanted: _features_of(out, wanted, wanted, runs))
+            prepared = [made[str(name)] for name in names]
             position = np.full(len(rows), -1, dtype=np.int64)
             position[needed] = np.arange(len(needed))
-            # Made once per task and shared by all its pairs: float64 frames, summary, float32 copy.
-            prepared = [(P, summarize(P, delta), frames32(P))
-                        for P in (check_sequence(features[name], name) for name in names)]
             bank = BlockBank([summary for _, summary, _ in prepared])
             for pairs in chunks:
                 a, b = position[pairs[:, 0]], position[pairs[:, 1]]
