@@ -64,7 +64,8 @@ def test_another_folder_run_set_or_delta_starts_empty(change):
     store, cache = Store(), PreparedCache()
     wanted = {"s0": 1, "s1": 1}
     cache.get("out", ["r0"], 0.1, wanted, store.read)
-    scope = {"out": ("other", ["r0"], 0.1), "runs": ("out", ["r0", "r9"], 0.1), "delta": ("out", ["r0"], 0.2)}[change]
+    scope = {"out": ("other", ["r0"], 0.1), "runs": ("out", ["r0", "r9"], 0.1),
+             "delta": ("out", ["r0"], 0.2)}[change]
     made = cache.get(*scope, wanted, store.read)
     assert store.reads[1:] == [wanted]
     for seq_id in wanted:

@@ -7,10 +7,11 @@ of two sequence groups, enumerates their grid candidates itself
 only. It reads them from the ``sequences`` Delta table (through delta-rs, the table's current
 files only, see :func:`jobs.results.read_arrow`), checks and summarizes each, and keeps them for
 all its pairs; the Python worker keeps them for its next tiles too
-(:mod:`jobs.pipeline.prepared`), so a group is read once per worker, not once per tile. The candidates meet the block-level pre-test in one compiled call
-per chunk (:meth:`wtsj_core.blockwise.BlockBank.candidates`, on block references alone); the pairs
-that pass are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from the block matrix
-and regions the pre-test kept.
+(:mod:`jobs.pipeline.prepared`), so a group is read once per worker, not once per tile. The
+candidates meet the block-level pre-test in one compiled call per chunk
+(:meth:`wtsj_core.blockwise.BlockBank.candidates`, on block references alone); the pairs that
+pass are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from the block matrix and
+regions the pre-test kept.
 
 A task yields its connections only, as Arrow batches built column by column (the sequence ids by
 position, then one ``take``), which the job appends to the ``connections`` table as they come: no
