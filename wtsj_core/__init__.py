@@ -7,6 +7,11 @@ summaries (:func:`summarize`) and :func:`join_sequences` (connections plus :clas
 to transitions: :func:`connection_families`, :func:`family_representatives`, :func:`pair_transitions`,
 :func:`best_path` and :func:`best_cut`.
 """
+if ".zip" in __file__:  # shipped to Spark executors in a zip: keep numba's cache from run to run
+    from .numba_cache import use_content_keyed_cache
+
+    use_content_keyed_cache()
+
 from .connection import Connection, score_and_time_scale
 from .filtering import candidate_regions
 from .join import join_matrix, join_sequences, join_trusted, l_eps_join

@@ -1,0 +1,59 @@
+"""Kernels of the project imported from a shipped zip are compiled once, not once per unpacked copy.
+
+Spark unpacks ``--py-files`` under a new folder for every application, and numba keys the cache
+of a zip-imported module by the zip's path; the package keys it by content instead
+(:mod:`wtsj_core.numba_cache`). Two processes import two copies of the same zip from two folders:
+the first compiles, the second must load every kernel it calls from the first one's cache.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+from jobs.runtime.shipping import project_zip
+
+PROBE = """
+import json
+import numpy as np
+import wtsj_core
+from wtsj_core import join_trusted, summarize
+from wtsj_core.reach import reach_and_opens
+from wtsj_core.validation import check_sequence
+
+rng = np.random.default_rng(0)
+P = check_sequence(np.cumsum(rng.normal(scale=0.01, size=(200, 30)), axis=0), "P")
+rows, _ = join_trusted(P, P, summarize(P, 0.1), summarize(P, 0.1), 0.25, 20)
+A = np.ascontiguousarray(np.eye(40, dtype=np.uint8))
+reach_and_opens(A, 5)
+stats = reach_and_opens.stats
+print(json.dumps({"file": wtsj_core.__file__, "rows": int(len(rows)), "hits": sum(stats.cache_hits.values()),
+                  "misses": sum(stats.cache_misses.values())}))
+"""
+
+
+def probe(zip_path, cache_dir, cwd) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(zip_path), "NUMBA_CACHE_DIR": str(cache_dir)}
+    done = subprocess.run([sys.executable, "-c", PROBE], cwd=cwd, env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_a_second_unpacked_copy_of_the_zip_loads_the_kernels_the_first_compiled(tmp_path):
+    (tmp_path / "build").mkdir()
+    bundle = project_zip(tmp_path / "build")
+    first, second = tmp_path / "app-1", tmp_path / "app-2"
+    for folder in (first, second):
+        folder.mkdir()
+        shutil.copy(bundle, folder / bundle.name)
+    cache = tmp_path / "numba-cache"
+    one = probe(first / bundle.name, cache, tmp_path)
+    assert str(first / bundle.name) in one["file"]  # imported from the zip, not the checkout
+    assert one["misses"] == 1 and one["hits"] == 0
+    two = probe(second / bundle.name, cache, tmp_path)
+    assert str(second / bundle.name) in two["file"]
+    assert two["hits"] == 1 and two["misses"] == 0
+    assert two["rows"] == one["rows"] > 0
