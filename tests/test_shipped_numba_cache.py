@@ -3,7 +3,9 @@
 Spark unpacks ``--py-files`` under a new folder for every application, and numba keys the cache
 of a zip-imported module by the zip's path; the package keys it by content instead
 (:mod:`wtsj_core.numba_cache`). Two processes import two copies of the same zip from two folders:
-the first compiles, the second must load every kernel it calls from the first one's cache.
+the first compiles, the second must load every kernel it calls from the first one's cache. A
+change to any module of the zip compiles everything again: numba checks a cached kernel only
+against its own file, and a kernel keeps the code of the kernels it calls.
 """
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ import os
 import shutil
 import subprocess
 import sys
+import zipfile
 
 from jobs.runtime.shipping import project_zip
 
@@ -57,3 +60,26 @@ def test_a_second_unpacked_copy_of_the_zip_loads_the_kernels_the_first_compiled(
     assert str(second / bundle.name) in two["file"]
     assert two["hits"] == 1 and two["misses"] == 0
     assert two["rows"] == one["rows"] > 0
+
+
+def changed_copy(bundle, target, module: str):
+    # The same zip with one line appended to one module.
+    with zipfile.ZipFile(bundle) as source, zipfile.ZipFile(target, "w") as copy:
+        for item in source.infolist():
+            data = source.read(item.filename)
+            copy.writestr(item, data + b"\n# changed\n" if item.filename == module else data)
+
+
+def test_a_change_to_another_module_of_the_zip_compiles_again(tmp_path):
+    (tmp_path / "build").mkdir()
+    bundle = project_zip(tmp_path / "build")
+    first, second = tmp_path / "app-1", tmp_path / "app-2"
+    first.mkdir()
+    second.mkdir()
+    shutil.copy(bundle, first / bundle.name)
+    # reach_and_opens is in wtsj_core/reach.py; the flood, which calls it, changes.
+    changed_copy(bundle, second / bundle.name, "wtsj_core/flooding.py")
+    cache = tmp_path / "numba-cache"
+    assert probe(first / bundle.name, cache, tmp_path)["misses"] == 1
+    two = probe(second / bundle.name, cache, tmp_path)
+    assert two["misses"] == 1 and two["hits"] == 0
