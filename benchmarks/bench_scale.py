@@ -191,15 +191,13 @@ _FLOOR_WORK: dict = {}
 def _floor_share(share: int) -> float:
     # In a forked process: time the core on every ``cores``-th connectable pair; returns seconds.
     # Per sequence, outside the clock as in a join task: float64 frames, summary, float32 copy.
-    from wtsj_core import join_trusted, summarize
-    from wtsj_core.screened_distance import frames32
-    from wtsj_core.validation import check_sequence
+    from jobs.pipeline.prepared import prepare
+    from wtsj_core import join_trusted
 
     work = _FLOOR_WORK
     pairs, (eps, l, delta), cores = work["pairs"], work["params"], work["cores"]
     mine = pairs[share::cores]
-    frames = {s: check_sequence(work["features"][s], s) for pair in mine for s in pair}
-    prepared = {s: (P, summarize(P, delta), frames32(P)) for s, P in frames.items()}
+    prepared = {s: prepare(s, work["features"][s], delta) for s in {s for pair in mine for s in pair}}
 
     def join(a, b):
         (P, sP, P32), (Q, sQ, Q32) = prepared[a], prepared[b]
