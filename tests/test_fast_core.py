@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from wtsj_core import join_matrix, join_sequences, join_trusted, summarize
 from wtsj_core.blockwise import block_matching_matrix, region_matrix
 from wtsj_core.flooding import flood_region
-from wtsj_core.maximal import maximal_by_size, maximal_connections, maximal_rows
+from wtsj_core.maximal import maximal_connections, maximal_rows, maximal_sweep
 from wtsj_core.mocap import iter_library, load_features
 from wtsj_core.reach import reach_and_opens, reach_bounds
 from wtsj_core.screened_distance import screen_pair, screen_thresholds, screened_match
@@ -65,7 +65,8 @@ def maximal_by_definition(rows):
 @st.composite
 def connection_rows(draw, limit=None):
     """(k, 4) int64 rows: random, with duplicates, nested chains, equal sizes, at and past 4096."""
-    kind = draw(st.sampled_from(["random", "duplicates", "chains", "same_size", "large", "flood"]))
+    kind = draw(st.sampled_from(["random", "duplicates", "chains", "same_size", "large", "flood",
+                                    "shared_starts"]))
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     k = draw(st.integers(0, 120))
     span = draw(st.sampled_from([6, 30, 300, 4000]))
@@ -82,6 +83,11 @@ def connection_rows(draw, limit=None):
                 p0, q0 = p0 + rng.integers(0, 3), q0 + rng.integers(0, 3)
                 p1, q1 = max(p0, p1 - rng.integers(0, 3)), max(q0, q1 - rng.integers(0, 3))
         rows = np.array(rows[:k], dtype=np.int64).reshape(-1, 4)
+    elif kind == "shared_starts":  # a few starts with many ends each, as a large flood emits them
+        starts = rng.integers(0, span, (int(rng.integers(1, 6)), 2))
+        pick = starts[rng.integers(0, len(starts), k)]
+        p_len, q_len = rng.integers(0, max(2, span // 3), (2, k))
+        rows = np.stack([pick[:, 0], pick[:, 0] + p_len, pick[:, 1], pick[:, 1] + q_len], axis=1)
     elif kind == "same_size":  # ties of the size order, mostly mutually non-dominating
         size = int(rng.integers(0, 2 * span))
         a = rng.integers(0, span, k)
@@ -110,34 +116,35 @@ def test_maximal_rows_equal_naive(rows):
     assert sorted(map(tuple, got.tolist())) == sorted(naive_maximal(rows.tolist())), rows.tolist()
 
 
-@examples(100)
-@given(connection_rows(limit=4096))
-def test_maximal_by_size_with_an_unlimited_budget_equals_naive(rows):
-    kept, ok = maximal_by_size(rows, 1 << 62)
-    assert ok
-    assert sorted(map(tuple, kept.tolist())) == sorted(naive_maximal(rows.tolist()))
+@examples(200)
+@given(connection_rows(limit=1 << 15), st.sampled_from([0, 1, 4, 1 << 23]))
+def test_maximal_sweep_equals_naive_sorted_and_at_every_grid_limit(rows, cell_limit):
+    # A small cell limit sends the sorted rows to the pairwise comparison instead of the Fenwick grid.
+    kept, done = maximal_sweep(rows, cell_limit)
+    assert done
+    want = naive_maximal(rows.tolist())
+    assert sorted(map(tuple, kept.tolist())) == sorted(want)
+    assert list(map(tuple, kept.tolist())) == sorted(want, key=lambda r: (r[0], r[2], -r[1], -r[3]))
 
 
-@examples(60)
-@given(connection_rows(limit=4096))
-def test_maximal_by_size_gives_up_over_a_tiny_budget(rows):
-    # A second row (a duplicate too) already costs one comparison, more than a budget of 0.
-    kept, ok = maximal_by_size(rows, 0)
-    assert ok == (len(rows) <= 1)
-    if ok:
-        assert sorted(map(tuple, kept.tolist())) == sorted(naive_maximal(rows.tolist()))
+def test_maximal_sweep_declines_coordinates_past_its_packed_key():
+    rows = np.array([[0, 5, 0, 5], [1, 4, 1, (1 << 15) - 1]], dtype=np.int64)
+    assert maximal_sweep(rows, 1 << 23)[1]
+    assert not maximal_sweep(rows + np.array([0, 0, 0, 1]), 1 << 23)[1]
+    past = rows + np.array([0, 0, 0, 1])
+    assert sorted(map(tuple, maximal_rows(past).tolist())) == sorted(naive_maximal(past.tolist()))
 
 
-def test_maximal_rows_over_budget_falls_back_exactly():
-    # 2,000 mutually non-dominating rows and one dominated copy of each: the size-ordered pass
-    # exceeds the budget maximal_rows grants it, so the answer comes from the Fenwick sweep.
-    k = 2000
-    t = np.arange(k)
-    antichain = np.stack([t, t + 50, k - t, k - t + 50], axis=1)
-    inner = antichain + np.array([1, -1, 1, -1])
-    rows = np.ascontiguousarray(np.concatenate([inner, antichain])[::-1])
-    assert not maximal_by_size(rows, 64 * len(rows) + (1 << 16))[1]
-    assert sorted(map(tuple, maximal_rows(rows).tolist())) == sorted(map(tuple, antichain.tolist()))
+def test_maximal_rows_of_many_ends_per_start_equal_the_definition():
+    # Thousands of rows on a few starts, most dominated within their start, some only by another
+    # start's row: the same-start pass and the sweep after it must together give the definition.
+    rng = np.random.default_rng(7)
+    starts = np.array([[0, 0], [3, 1], [1, 4], [40, 40]])
+    pick = starts[rng.integers(0, len(starts), 6000)]
+    ends = rng.integers(60, 400, (6000, 2))
+    rows = np.ascontiguousarray(np.stack([pick[:, 0], pick[:, 0] + ends[:, 0], pick[:, 1],
+                                          pick[:, 1] + ends[:, 1]], axis=1))
+    assert sorted(map(tuple, maximal_rows(rows).tolist())) == sorted(maximal_by_definition(rows))
 
 
 @examples(60)

@@ -5,6 +5,9 @@ Connections are rows ``(p_start, p_end, q_start, q_end)``. Sorted by ``(p_start,
 a 2-D Fenwick tree over ``(q_start, -p_end)`` holding the largest ``q_end`` answers "is there an
 earlier row with ``q_start' <= q_start``, ``p_end' >= p_end`` and ``q_end' >= q_end``" in
 ``O(log^2)``. O(k log k + nx * ny) memory/time, with a pairwise fallback for huge coordinate sets.
+:func:`maximal_sweep` does it all compiled, first dropping the rows dominated by a row of their
+own start (a flood's closed rows share few starts); :func:`maximal_connections` is the same rule
+in numpy, sorted, for any coordinates.
 """
 from __future__ import annotations
 
@@ -75,69 +78,87 @@ def maximal_pairwise(rows):
     return keep
 
 
+_KEY_SIDE = 1 << 15  # coordinates below this pack into one int64 sort key (4 x 15 bits)
+
+
 @numba.njit(cache=True, nogil=True)
-def maximal_by_size(rows, budget):
-    """Maximal rows by size order, giving up after ``budget`` comparisons (the fast path of :func:`maximal_rows`).
+def maximal_sweep(rows, cell_limit):
+    """Maximal distinct rows by one sort and a Fenwick sweep, compiled (the engine of :func:`maximal_rows`).
 
     Parameters
     ----------
     rows : numpy.ndarray
         ``(k, 4)`` int64 ``(p_start, p_end, q_start, q_end)``, non-negative; duplicates allowed.
-    budget : int
-        Most row comparisons to spend.
+    cell_limit : int
+        Largest Fenwick grid (distinct ``q_start`` x distinct ``p_end``); above it the sorted
+        rows are compared pairwise.
 
     Returns
     -------
     tuple
-        ``(kept, True)`` with the maximal distinct rows in no particular order, or
-        ``(anything, False)`` once the budget ran out.
+        ``(kept, True)`` with the maximal distinct rows sorted by ``(p_start, q_start, -p_end,
+        -q_end)``, or ``(anything, False)`` when a coordinate is ``>= 2**15`` (no packed key).
     """
-    # Rows taken by size (p_end - p_start + q_end - q_start) descending, a counting sort: a dominator
-    # is at least as large, so it comes first and each row need only be compared with the kept rows
-    # before it (a duplicate of a kept row counts as dominated by it). The kept row that last
-    # dominated something is tried first (neighbouring rows tend to share a dominator).
     k = rows.shape[0]
-    largest = 0
+    top = 0
     for t in range(k):
-        largest = max(largest, rows[t, 1] - rows[t, 0] + rows[t, 3] - rows[t, 2])
-    first = np.zeros(largest + 2, dtype=np.int64)
+        for c in range(4):
+            top = max(top, rows[t, c])
+    if top >= _KEY_SIDE:
+        return rows[:0].copy(), False
+    side = top + 1
+    key = np.empty(k, dtype=np.int64)
     for t in range(k):
-        first[largest - (rows[t, 1] - rows[t, 0] + rows[t, 3] - rows[t, 2]) + 1] += 1
-    for s in range(1, largest + 2):
-        first[s] += first[s - 1]
-    order = np.empty(k, dtype=np.int64)
-    for t in range(k):
-        slot = largest - (rows[t, 1] - rows[t, 0] + rows[t, 3] - rows[t, 2])
-        order[first[slot]] = t
-        first[slot] += 1
+        key[t] = ((rows[t, 0] * side + rows[t, 2]) * side + (top - rows[t, 1])) * side + (top - rows[t, 3])
+    order = np.argsort(key)
+    # Sorted, without duplicates, and without the rows another row of the same start dominates:
+    # within a start, rows come by p_end descending, so a row whose q_end is no larger than an
+    # earlier one's is dominated by it. Dropping a dominated row changes nothing else, since
+    # whatever it dominates its dominator dominates too.
     kept = np.empty((k, 4), dtype=np.int64)
-    n_kept = 0
-    last_hit = 0
-    spent = 0
-    for t in range(k):
-        r = order[t]
-        p_start, p_end, q_start, q_end = rows[r, 0], rows[r, 1], rows[r, 2], rows[r, 3]
-        dominated = False
-        for step in range(n_kept):
-            s = last_hit + step
-            if s >= n_kept:
-                s -= n_kept
-            if (kept[s, 0] <= p_start and kept[s, 2] <= q_start
-                    and kept[s, 1] >= p_end and kept[s, 3] >= q_end):
-                dominated = True
-                last_hit = s
-                spent += step + 1
-                break
-        if not dominated:
-            spent += n_kept
-            kept[n_kept, 0] = p_start
-            kept[n_kept, 1] = p_end
-            kept[n_kept, 2] = q_start
-            kept[n_kept, 3] = q_end
-            n_kept += 1
-        if spent > budget:
-            return kept[:0].copy(), False
-    return kept[:n_kept].copy(), True
+    n = 0
+    for s in range(k):
+        t = order[s]
+        if s > 0 and key[t] == key[order[s - 1]]:
+            continue
+        if n > 0 and kept[n - 1, 0] == rows[t, 0] and kept[n - 1, 2] == rows[t, 2] and rows[t, 3] <= kept[n - 1, 3]:
+            continue  # the last kept row has this start and the largest q_end of it so far
+        kept[n, 0], kept[n, 1], kept[n, 2], kept[n, 3] = rows[t, 0], rows[t, 1], rows[t, 2], rows[t, 3]
+        n += 1
+    kept = kept[:n]
+    # Ranks of q_start ascending and of p_end descending, for the Fenwick grid.
+    rank = np.zeros(side, dtype=np.int64)
+    for t in range(n):
+        rank[kept[t, 2]] = 1
+    nx = 0
+    for v in range(side):
+        if rank[v]:
+            rank[v] = nx
+            nx += 1
+    q_rank = np.empty(n, dtype=np.int64)
+    for t in range(n):
+        q_rank[t] = rank[kept[t, 2]]
+    rank[:] = 0
+    for t in range(n):
+        rank[top - kept[t, 1]] = 1
+    ny = 0
+    for v in range(side):
+        if rank[v]:
+            rank[v] = ny
+            ny += 1
+    p_rank = np.empty(n, dtype=np.int64)
+    for t in range(n):
+        p_rank[t] = rank[top - kept[t, 1]]
+    if nx * ny <= cell_limit:
+        keep = _maximal_fenwick(kept, q_rank, p_rank, nx, ny)
+    else:
+        keep = maximal_pairwise(kept)
+    m = 0
+    for t in range(n):
+        if keep[t]:
+            kept[m] = kept[t]
+            m += 1
+    return kept[:m].copy(), True
 
 
 def maximal_rows(rows: np.ndarray) -> np.ndarray:
@@ -154,7 +175,7 @@ def maximal_rows(rows: np.ndarray) -> np.ndarray:
         ``(r, 4)`` int64, the same rows as :func:`maximal_connections`, possibly in another order.
     """
     if rows.shape[0] and rows.min() >= 0:
-        kept, done = maximal_by_size(np.ascontiguousarray(rows, dtype=np.int64), 64 * rows.shape[0] + (1 << 16))
+        kept, done = maximal_sweep(np.ascontiguousarray(rows, dtype=np.int64), _FENWICK_CELL_LIMIT)
         if done:
             return kept
     return maximal_connections(rows)
