@@ -7,10 +7,9 @@ summaries (:func:`summarize`) and :func:`join_sequences` (connections plus :clas
 to transitions: :func:`connection_families`, :func:`family_representatives`, :func:`pair_transitions`,
 :func:`best_path` and :func:`best_cut`.
 """
-if ".zip" in __file__:  # shipped to Spark executors in a zip: keep numba's cache from run to run
-    from .numba_cache import use_content_keyed_cache
+from .numba_cache import use_project_cache
 
-    use_content_keyed_cache()
+use_project_cache()  # before any kernel: cached kernels are checked against the whole project's source
 
 from .connection import Connection, score_and_time_scale
 from .filtering import candidate_regions
