@@ -4,8 +4,8 @@ numba checks a cached kernel only against its own file, but the flood's kernel
 (``wtsj_core/flooding.py``) keeps the compiled code of ``reach_and_opens``, which lives in
 ``wtsj_core/reach.py``. The package stamps its kernels with the whole project's source
 (:mod:`wtsj_core.numba_cache`), so after ``reach.py`` changes the next process compiles the flood
-again and answers with the new code, from ``__pycache__`` beside the modules and from a
-``NUMBA_CACHE_DIR`` alike.
+again and answers with the new code. Every kernel of both packages gets that stamp, beside the
+modules or under a ``NUMBA_CACHE_DIR``.
 """
 from __future__ import annotations
 
@@ -15,8 +15,6 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
-
-import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -45,12 +43,11 @@ def probe(checkout: Path, cache_dir: Path | None) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.parametrize("where", ["pycache", "NUMBA_CACHE_DIR"])
-def test_a_change_to_a_callees_module_reaches_the_cached_caller(tmp_path, where):
+def test_a_change_to_a_callees_module_reaches_the_cached_caller(tmp_path):
     checkout = tmp_path / "checkout"
     for package in ("wtsj_core", "jobs"):
         shutil.copytree(REPO / package, checkout / package, ignore=shutil.ignore_patterns("__pycache__"))
-    cache = tmp_path / "numba-cache" if where == "NUMBA_CACHE_DIR" else None
+    cache = None  # numba's default for a checkout: __pycache__ beside the modules
     one = probe(checkout, cache)
     assert one["file"] == str(checkout / "wtsj_core" / "__init__.py")
     assert one["misses"] == 1 and one["hits"] == 0 and one["rows"] > 0
@@ -65,3 +62,29 @@ def test_a_change_to_a_callees_module_reaches_the_cached_caller(tmp_path, where)
     three = probe(checkout, cache)
     assert three["misses"] == 1 and three["hits"] == 0
     assert three["rows"] == 0
+
+
+LOCATORS = """
+import json
+from jobs.pipeline import grid_join
+from wtsj_core.flooding import flood_region_counted
+from wtsj_core.numba_cache import project_digest
+
+found = {}
+for name, kernel in (("flood", flood_region_counted), ("grid", grid_join._fill_bits)):
+    locator = kernel._cache._impl.locator
+    found[name] = [type(locator).__name__, locator.get_source_stamp()[1] == project_digest()]
+print(json.dumps(found))
+"""
+
+
+def test_every_project_kernel_is_stamped_with_the_project_wherever_numba_caches_it(tmp_path):
+    # Without compiling: which locator each kernel got, with NUMBA_CACHE_DIR set and without.
+    for cache_dir, locator in ((None, "ProjectInTreeLocator"), (tmp_path / "cache", "ProjectUserProvidedLocator")):
+        env = {key: value for key, value in os.environ.items() if not key.startswith("NUMBA_")}
+        if cache_dir is not None:
+            env["NUMBA_CACHE_DIR"] = str(cache_dir)
+        done = subprocess.run([sys.executable, "-c", LOCATORS], cwd=REPO, env=env, capture_output=True, text=True,
+                              timeout=300)
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert json.loads(done.stdout.strip().splitlines()[-1]) == {"flood": [locator, True], "grid": [locator, True]}
