@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from wtsj_core import l_eps_join
@@ -111,6 +111,32 @@ def repeated_cycles(draw):
 
 @given(repeated_cycles(), st.integers(0, 40))
 def test_families_of_many_long_streaks_are_the_components_of_the_line_gap_rule(rows, tolerance):
+    assert connection_families(rows, tolerance).tolist() == naive_families(rows, tolerance)
+
+
+@st.composite
+def near_copy_bundles(draw):
+    """What a real pair hands over: bundles of dozens of near-copies of a connection (shifted by
+    a few frames), bundles a gait cycle apart or exactly at the tolerance, shuffled together."""
+    rows = []
+    for _ in range(draw(st.integers(1, 5))):
+        p0 = draw(st.integers(0, 200))
+        q0 = draw(st.integers(0, 200))
+        length = draw(st.integers(20, 160))
+        slope = draw(st.sampled_from([(1, 1), (3, 2), (2, 3), (1, 2)]))
+        for _ in range(draw(st.integers(1, 50))):
+            dp, dq, dl = draw(st.integers(-4, 4)), draw(st.integers(-4, 4)), draw(st.integers(-6, 6))
+            p = max(0, p0 + dp)
+            q = max(0, q0 + dq)
+            span = max(1, length + dl)
+            rows.append((p, p + span, q, q + span * slope[0] // slope[1]))
+    order = draw(st.permutations(range(len(rows))))
+    return [rows[k] for k in order]
+
+
+@settings(deadline=None, max_examples=150)
+@given(near_copy_bundles(), st.sampled_from([0, 2, 5, 30]))
+def test_families_of_bundles_of_near_copies_are_the_components_of_the_line_gap_rule(rows, tolerance):
     assert connection_families(rows, tolerance).tolist() == naive_families(rows, tolerance)
 
 

@@ -116,6 +116,22 @@ def _family_roots(rows, tolerance):
             by_q[lo + m] = lo + inner[m]
             q_of[lo + m] = q0[lo + inner[m]]
     parent = np.arange(k)
+    # jump[m] > m: every position from m up to jump[m] - 1 of a column's q_start order holds a row
+    # of one component (unions only merge, so this stays true). A row of s's own component needs
+    # no test, and near-copies of a connection fill whole runs of a column, so runs are skipped.
+    jump = np.arange(1, k + 1)
+    # Neighbours in a column's q_start order are mostly near-copies: linking them first makes the
+    # sweep below find most candidates in s's own component already (the components do not
+    # depend on the order in which linked pairs are found).
+    for c in range(n_columns):
+        for m in range(column_start[c], column_start[c + 1] - 1):
+            u, v = by_q[m], by_q[m + 1]
+            a, b = _find(parent, u), _find(parent, v)
+            if a != b and _linked(p0[u], p1[u], q0[u], q1[u], p0[v], p1[v], q0[v], q1[v], tolerance):
+                if a < b:
+                    parent[b] = a
+                else:
+                    parent[a] = b
     for s in range(k):
         r0, r1, r2, r3 = p0[s], p1[s], q0[s], q1[s]
         dr = max(r1 - r0, 1)
@@ -133,11 +149,18 @@ def _family_roots(rows, tolerance):
             m = lo + np.searchsorted(q_of[lo:hi], low)
             while m < hi and q_of[m] <= high:
                 t = by_q[m]
-                m += 1
-                if t <= s or p0[t] > r1 or parent[t] == a:
-                    continue
                 b = _find(parent, t)
-                if b != a and _linked(r0, r1, r2, r3, p0[t], p1[t], q0[t], q1[t], tolerance):
+                if b == a:
+                    after = jump[m]
+                    while after < hi and _find(parent, by_q[after]) == a:
+                        after = jump[after]
+                    jump[m] = after
+                    m = after
+                    continue
+                m += 1
+                if t <= s or p0[t] > r1:
+                    continue
+                if _linked(r0, r1, r2, r3, p0[t], p1[t], q0[t], q1[t], tolerance):
                     if a < b:
                         parent[b] = a
                     else:
