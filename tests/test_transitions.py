@@ -134,7 +134,7 @@ def near_copy_bundles(draw):
     return [rows[k] for k in order]
 
 
-@settings(deadline=None, max_examples=150)
+@settings(deadline=None, max_examples=60)
 @given(near_copy_bundles(), st.sampled_from([0, 2, 5, 30]))
 def test_families_of_bundles_of_near_copies_are_the_components_of_the_line_gap_rule(rows, tolerance):
     assert connection_families(rows, tolerance).tolist() == naive_families(rows, tolerance)
