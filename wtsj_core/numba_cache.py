@@ -2,8 +2,8 @@
 
 numba checks a cached kernel only against its own file, but a kernel keeps the compiled code of
 the kernels it calls from other modules. So after an update that changes only a callee's module
-(``wtsj_core/matching.py``'s distance is called from three other modules), a caller would keep
-loading the old callee's code. The locators here stamp every cached kernel of the project's
+(``wtsj_core/matching.py``'s distance is called from kernels of five other modules), a caller
+would keep loading the old callee's code. The locators here stamp every cached kernel of the project's
 packages with a SHA-256 of all their modules instead, so any change compiles everything again:
 
 - :class:`ProjectInTreeLocator`, :class:`ProjectUserWideLocator` and
