@@ -82,6 +82,23 @@ _KEY_SIDE = 1 << 15  # coordinates below this pack into one int64 sort key (4 x 
 
 
 @numba.njit(cache=True, nogil=True)
+def _dense_ranks(values, side):
+    # Each value's rank among the distinct values (all in 0 .. side - 1), and how many there are.
+    rank = np.zeros(side, dtype=np.int64)
+    for t in range(values.shape[0]):
+        rank[values[t]] = 1
+    count = 0
+    for v in range(side):
+        if rank[v]:
+            rank[v] = count
+            count += 1
+    out = np.empty(values.shape[0], dtype=np.int64)
+    for t in range(values.shape[0]):
+        out[t] = rank[values[t]]
+    return out, count
+
+
+@numba.njit(cache=True, nogil=True)
 def maximal_sweep(rows, cell_limit):
     """Maximal distinct rows by one sort and a Fenwick sweep, compiled (the engine of :func:`maximal_rows`).
 
@@ -127,28 +144,8 @@ def maximal_sweep(rows, cell_limit):
         n += 1
     kept = kept[:n]
     # Ranks of q_start ascending and of p_end descending, for the Fenwick grid.
-    rank = np.zeros(side, dtype=np.int64)
-    for t in range(n):
-        rank[kept[t, 2]] = 1
-    nx = 0
-    for v in range(side):
-        if rank[v]:
-            rank[v] = nx
-            nx += 1
-    q_rank = np.empty(n, dtype=np.int64)
-    for t in range(n):
-        q_rank[t] = rank[kept[t, 2]]
-    rank[:] = 0
-    for t in range(n):
-        rank[top - kept[t, 1]] = 1
-    ny = 0
-    for v in range(side):
-        if rank[v]:
-            rank[v] = ny
-            ny += 1
-    p_rank = np.empty(n, dtype=np.int64)
-    for t in range(n):
-        p_rank[t] = rank[top - kept[t, 1]]
+    q_rank, nx = _dense_ranks(kept[:, 2], side)
+    p_rank, ny = _dense_ranks(top - kept[:, 1], side)
     if nx * ny <= cell_limit:
         keep = _maximal_fenwick(kept, q_rank, p_rank, nx, ny)
     else:
