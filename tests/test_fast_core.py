@@ -1,9 +1,9 @@
 """The fast exact core paths against the slow references of tests/naive.py.
 
-Covered: size-ordered maximal extraction (and its fallback), the one-pass reach bounds and open
+Covered: the compiled maximal extraction (and its fallback), the one-pass reach bounds and open
 nodes, bit-parallel flooding on adversarial run structures and with many batches, the float32
-screened distance on frames at the threshold at every scale, and the block-wise join on real
-CMU and Bandai pairs.
+screened distance on frames at the threshold at every scale, the screened fill of multi-frame
+blocks, and the block-wise join on real CMU and Bandai pairs.
 """
 from __future__ import annotations
 
@@ -619,6 +619,42 @@ def test_screened_region_matrix_equals_plain_and_naive(PQ, delta_rel, seed):
                 # With the deltas, frames far from a block's reference skip it: same matrix.
                 skipping = screen_pair(P, Q, eps, sP.delta, sQ.delta)
                 np.testing.assert_array_equal(region_matrix(P, Q, sP, sQ, B, region, eps, skipping)[0], expected)
+
+
+@st.composite
+def motion_like_pairs(draw):
+    """``(P, Q, eps, delta)``: slow random walks of 17 to 32 features (padded to 32 floats, the width
+    the fill's four-row kernel is written for), so that blocks hold several frames, and a run of Q
+    frames one float64 ulp either side of the threshold of some frames of P."""
+    dim = draw(st.sampled_from([17, 30, 31, 32]))
+    scale = draw(st.sampled_from([1.0, 1e-3, 1e6]))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    step = draw(st.sampled_from([0.02, 0.1, 0.5]))
+    m, n = draw(st.integers(1, 40)), draw(st.integers(0, 40))
+    P = np.cumsum(rng.normal(scale=step, size=(m, dim)), axis=0) * scale
+    walk = np.cumsum(rng.normal(scale=step, size=(n, dim)), axis=0) * scale + P[0]
+    eps = draw(st.sampled_from([0.1, 0.3, 1.0])) * scale
+    targets = P[rng.permutation(m)[: draw(st.integers(0, 8))]]
+    near = [q for p in targets for q in near_frames(p, eps, rng)]
+    cut = int(rng.integers(0, n + 1))
+    Q = np.array([*walk[:cut], *near, *walk[cut:]] or [P[0]], dtype=np.float64)
+    delta = draw(st.sampled_from([0.05, 0.2, 0.6])) * scale
+    return P, Q, float(eps), float(delta)
+
+
+@given(motion_like_pairs(), st.integers(0, 2**32 - 1))
+def test_screened_fill_of_multi_frame_blocks_equals_naive(PQ, seed):
+    # Blocks of several frames at the product's padded width go through the four-row kernel
+    # (rows in fours, a remainder of two or three padded to four, a last single row alone).
+    P, Q, eps, delta = PQ
+    M = naive_matching_matrix(P, Q, eps)
+    sP, sQ = summarize(P, delta), summarize(Q, delta)
+    masks, regions = block_masks_and_regions(sP, sQ, eps, np.random.default_rng(seed))
+    for screen in (screen_pair(P, Q, eps), screen_pair(P, Q, eps, sP.delta, sQ.delta)):
+        for B in masks:
+            for region in regions:
+                got, _ = region_matrix(P, Q, sP, sQ, B, region, eps, screen)
+                np.testing.assert_array_equal(got, restricted(M, sP, sQ, B, region))
 
 
 def largest_norm(X):

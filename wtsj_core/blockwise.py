@@ -70,21 +70,59 @@ def _fill_region(P, Q, p_start, p_end, q_start, q_end, B, a0, a1, b0, b1, eps2, 
     return computed
 
 
+_WIDE = 32  # padded features of the product's 30: the width the four-row kernel is written for
+
+
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _four_rows_distances32(P32, i0, i1, i2, i3, Q32, cols, n_cols, out):
+    # out[u, t] = float32 squared distance of frame (i0, i1, i2, i3)[u] of P to frame cols[t] of Q,
+    # for frames _WIDE floats wide. Each Q frame is loaded once for four rows; with the width a
+    # constant the compiler keeps the four sums in vector registers (about half the time of four
+    # single-row sums on AVX2).
+    p0 = P32[i0]
+    p1 = P32[i1]
+    p2 = P32[i2]
+    p3 = P32[i3]
+    for t in range(n_cols):
+        q = Q32[cols[t]]
+        s0 = np.float32(0.0)
+        s1 = np.float32(0.0)
+        s2 = np.float32(0.0)
+        s3 = np.float32(0.0)
+        for k in range(_WIDE):
+            x = q[k]
+            d0 = p0[k] - x
+            d1 = p1[k] - x
+            d2 = p2[k] - x
+            d3 = p3[k] - x
+            s0 += d0 * d0
+            s1 += d1 * d1
+            s2 += d2 * d2
+            s3 += d3 * d3
+        out[0, t] = s0
+        out[1, t] = s1
+        out[2, t] = s2
+        out[3, t] = s3
+
+
 @numba.njit(cache=True, nogil=True)
 def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end, q_ref, B, a0, a1, b0, b1, eps2,
                           sure, unsure, far_q, far_p, out):
     # As _fill_region, through the float32 screen. Per matching block pair: the frames of P far
     # from Q's block reference and the frames of Q far from P's are skipped (they match nothing
-    # there); the rest one frame of P against the kept frames of Q at a time, then the rare entries
-    # in the rounding band decided again exactly. Returns the frame distances computed, screening
-    # distances included.
+    # there); the kept frames of P against the kept frames of Q four at a time (one at a time at
+    # another padded width), then the rare entries in the rounding band decided again exactly. Any
+    # summation order is within the screen's bound. Returns the frame distances computed,
+    # screening distances included.
     row0 = p_start[a0]
     col0 = q_start[b0]
     computed = 0
     screen_rows = far_q < np.inf
     screen_cols = far_p < np.inf
-    values = np.empty(Q32.shape[0], dtype=np.float32)
+    values = np.empty((4, Q32.shape[0]), dtype=np.float32)
     cols = np.empty(Q32.shape[0], dtype=np.int64)
+    rows = np.empty(P32.shape[0], dtype=np.int64)
+    wide = P32.shape[1] == _WIDE
     for a in range(a0, a1 + 1):
         for b in range(b0, b1 + 1):
             if not B[a, b]:
@@ -100,17 +138,34 @@ def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end,
             computed += (j1 - j0 + 1) * screen_cols
             if n_cols == 0:
                 continue
-            in_band = 0
+            n_rows = 0
             for i in range(p_start[a], p_end[a] + 1):
                 computed += screen_rows
                 if screen_rows and _squared_distance32(P32, i, Q32, q_ref[b]) > far_q:
                     continue
-                _gathered_distances32(P32, i, Q32, cols, n_cols, values)
-                computed += n_cols
-                for t in range(n_cols):
-                    value = values[t]
-                    out[i - row0, cols[t] - col0] = np.uint8(value <= sure)
-                    in_band += (value > sure) & (value <= unsure)
+                rows[n_rows] = i
+                n_rows += 1
+            computed += n_rows * n_cols
+            in_band = 0
+            r = 0
+            while r < n_rows:
+                if wide and n_rows - r >= 2:
+                    # Two or three rows left still go four at a time (the last one repeated): that
+                    # costs less than one row at a time.
+                    last = n_rows - 1
+                    _four_rows_distances32(P32, rows[r], rows[r + 1], rows[min(r + 2, last)], rows[min(r + 3, last)],
+                                           Q32, cols, n_cols, values)
+                    taken = min(4, n_rows - r)
+                else:
+                    _gathered_distances32(P32, rows[r], Q32, cols, n_cols, values[0])
+                    taken = 1
+                for u in range(taken):
+                    at = rows[r + u] - row0
+                    for t in range(n_cols):
+                        value = values[u, t]
+                        out[at, cols[t] - col0] = np.uint8(value <= sure)
+                        in_band += (value > sure) & (value <= unsure)
+                r += taken
             if in_band:
                 for i in range(p_start[a], p_end[a] + 1):
                     for t in range(n_cols):
