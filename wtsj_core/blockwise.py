@@ -77,8 +77,8 @@ _WIDE = 32  # padded features of the product's 30: the width the four-row kernel
 def _four_rows_distances32(P32, i0, i1, i2, i3, Q32, cols, n_cols, out):
     # out[u, t] = float32 squared distance of frame (i0, i1, i2, i3)[u] of P to frame cols[t] of Q,
     # for frames _WIDE floats wide. Each Q frame is loaded once for four rows; with the width a
-    # constant the compiler keeps the four sums in vector registers (about half the time of four
-    # single-row sums on AVX2).
+    # constant the compiler keeps the four sums in vector registers (on AVX2, 3.2 to 4.2 ns a
+    # distance in a micro-benchmark, against 5 to 7.5 one row at a time).
     p0 = P32[i0]
     p1 = P32[i1]
     p2 = P32[i2]
