@@ -5,7 +5,7 @@ Usage::
 
     python3 tasks.py demo     # set up .venv, run the main job on the bundled sample library, write its report
     python3 tasks.py test     # set up .venv (and Debian's headless Chromium), run the whole test suite
-    python3 tasks.py setup    # only set up .venv (and compile the numba kernels)
+    python3 tasks.py setup    # only set up .venv (compile the numba kernels, dump the JVM's class archive)
 
 Only the Python standard library is used here, so it runs on a fresh machine with Python 3.11.
 """
@@ -66,6 +66,15 @@ def compile_kernels(py: Path) -> None:
     stamp.write_text(digest.hexdigest())
 
 
+def make_class_archive(py: Path) -> None:
+    """Dump the Spark driver's classes into a sharing archive once per Java and Spark install.
+
+    Later Spark starts map it instead of loading the classes again (seconds a run). Without it
+    the job still runs, only slower to start; a failure here says why and goes on.
+    """
+    subprocess.call([str(py), "-m", "jobs.pipeline.dump_classes", "--if-missing"], cwd=ROOT)
+
+
 BROWSER_PACKAGES = ("chromium", "chromium-driver")  # Debian's: /usr/bin/chromium, /usr/bin/chromedriver
 
 
@@ -112,6 +121,7 @@ def main(argv: list[str]) -> int:
         return 2
     py = setup_env()
     compile_kernels(py)
+    make_class_archive(py)
     if argv[0] == "setup":
         return 0
     os.environ.setdefault("PYTHONHASHSEED", "0")

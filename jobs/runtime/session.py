@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import re
 import shlex
@@ -16,6 +17,7 @@ from pathlib import Path
 DELTA_PACKAGE = "io.delta:delta-spark_2.13:4.1.0"  # matches the pinned delta-spark wheel
 MIN_JAVA = 17
 PYTHON_SETTING = "spark.pyspark.python"
+DRIVER_OPTIONS = "spark.driver.extraJavaOptions"
 LOG4J2_CONFIG = Path(__file__).with_name("log4j2.properties")
 LOG_PROPERTY = "wtsj.spark.log"  # the log file's path, read by LOG4J2_CONFIG
 
@@ -24,6 +26,48 @@ _spark_output = {"quiet": False}
 
 class EnvironmentProblem(RuntimeError):
     """The machine lacks something the job needs (Java, a writable folder); the message says what."""
+
+
+def java_executable() -> str:
+    """The ``java`` Spark starts: ``$JAVA_HOME/bin/java``, else the one on PATH.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    EnvironmentProblem
+        If no Java is found.
+    """
+    home = os.environ.get("JAVA_HOME")
+    java = os.path.join(home, "bin", "java") if home else shutil.which("java")
+    if not java or not os.path.exists(java):
+        raise EnvironmentProblem(f"Java {MIN_JAVA}+ is required by Spark but no 'java' was found (set JAVA_HOME or PATH)")
+    return java
+
+
+@functools.lru_cache(maxsize=8)
+def _version_text(java: str) -> str:
+    try:
+        return subprocess.run([java, "-version"], capture_output=True, text=True, timeout=60).stderr
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise EnvironmentProblem(f"could not run {java} -version: {exc}") from None
+
+
+def java_version_text() -> str:
+    """What ``java -version`` prints (read once per ``java`` and process).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    EnvironmentProblem
+        If no Java is found or it does not run.
+    """
+    return _version_text(java_executable())
 
 
 def java_major_version() -> int:
@@ -39,19 +83,30 @@ def java_major_version() -> int:
     EnvironmentProblem
         If no Java is found or its version cannot be read.
     """
-    home = os.environ.get("JAVA_HOME")
-    java = os.path.join(home, "bin", "java") if home else shutil.which("java")
-    if not java or not os.path.exists(java):
-        raise EnvironmentProblem(f"Java {MIN_JAVA}+ is required by Spark but no 'java' was found (set JAVA_HOME or PATH)")
-    try:
-        text = subprocess.run([java, "-version"], capture_output=True, text=True, timeout=60).stderr
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise EnvironmentProblem(f"could not run {java} -version: {exc}") from None
+    text = java_version_text()
     match = re.search(r'version "(\d+)(?:\.(\d+))?', text)
     if not match:
         raise EnvironmentProblem(f"could not read the Java version from: {text.strip()[:200]}")
     major = int(match.group(1))
     return int(match.group(2)) if major == 1 and match.group(2) else major
+
+
+def driver_class_archive() -> Path:
+    """Where the class archive of this Java and this install of Spark and Delta is kept.
+
+    Returns
+    -------
+    Path
+        :func:`jobs.runtime.class_archive.archive_path` of them (the file may not exist yet).
+
+    Raises
+    ------
+    EnvironmentProblem
+        If no Java is found or it does not run.
+    """
+    from .class_archive import archive_path
+
+    return archive_path(java_executable(), java_version_text(), DELTA_PACKAGE)
 
 
 def worker_python(conf: Mapping | None = None, jvm_conf: Mapping | None = None,
@@ -145,9 +200,9 @@ def _launch_quiet_gateway(launch_conf):
     if LOG4J2_CONFIG.is_file():
         options.insert(0, f"-Dlog4j2.configurationFile={LOG4J2_CONFIG}")
     java_options = " ".join(shlex.quote(o) for o in options)
-    user_options = launch_conf.get("spark.driver.extraJavaOptions")
+    user_options = launch_conf.get(DRIVER_OPTIONS)
     # The user's own options come last, so theirs win (a log4j2.configurationFile of their own too).
-    launch_conf.set("spark.driver.extraJavaOptions", f"{java_options} {user_options}".strip() if user_options
+    launch_conf.set(DRIVER_OPTIONS, f"{java_options} {user_options}".strip() if user_options
                     else java_options)
     log = open(path, "ab", buffering=0)  # noqa: SIM115  (shared with the relay thread and the JVM)
     read_end, write_end = os.pipe()
@@ -169,7 +224,7 @@ def _launch_quiet_gateway(launch_conf):
 
 
 def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf: dict | None = None,
-                  ui: bool = False, object_store: bool = False):
+                  ui: bool = False, object_store: bool = False, class_archive: bool = True):
     """Create (or reuse) a Spark session with Delta Lake.
 
     The executors run the Python that ``spark.pyspark.python`` names (in ``conf``, or given to
@@ -190,6 +245,9 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
     object_store : bool, optional
         Also load Hadoop's S3A connector (``hadoop-aws`` and its AWS SDK, from Maven) for
         ``s3a://`` folders; its ``fs.s3a.*`` settings come in ``conf``.
+    class_archive : bool, optional
+        A driver JVM started here maps the classes of :mod:`jobs.runtime.class_archive`'s archive,
+        when setup has made it (its options come before ``spark.driver.extraJavaOptions``).
 
     Returns
     -------
@@ -218,6 +276,13 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
     if master:
         settings["spark.master"] = master
     settings.update({key: str(value) for key, value in (conf or {}).items()})
+    if class_archive and SparkContext._active_spark_context is None:
+        from .class_archive import sharing_options
+
+        own = " ".join(sharing_options(driver_class_archive()))
+        user = settings.get(DRIVER_OPTIONS)
+        if own:
+            settings[DRIVER_OPTIONS] = f"{own} {user}" if user else own
     if object_store:
         from jobs.runtime.storage import HADOOP_AWS_PACKAGE
 
