@@ -117,12 +117,14 @@ def s3_server():
 
 @pytest.fixture(scope="session")
 def spark():
-    """A real local Spark session with Delta Lake (2 cores, few shuffle partitions)."""
+    """A real local Spark session with Delta Lake and the default Spark settings (2 cores, few shuffle partitions)."""
+    from jobs.runtime.config import load_config
     from jobs.runtime.session import build_session
 
     session = build_session(
         "local[2]", app_name="wtsj-tests",
-        conf={"spark.sql.shuffle.partitions": 4, "spark.default.parallelism": 2, "spark.driver.memory": "3g"},
+        conf={**load_config().spark.conf, "spark.sql.shuffle.partitions": 4, "spark.default.parallelism": 2,
+              "spark.driver.memory": "3g"},
     )
     yield session
     session.stop()
