@@ -276,10 +276,11 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
     if master:
         settings["spark.master"] = master
     settings.update({key: str(value) for key, value in (conf or {}).items()})
-    if class_archive and SparkContext._active_spark_context is None:
+    launching = SparkContext._gateway is None and "PYSPARK_GATEWAY_PORT" not in os.environ
+    if class_archive and launching:  # only a JVM started here takes them (spark-submit's has started)
         from .class_archive import sharing_options
 
-        own = " ".join(sharing_options(driver_class_archive()))
+        own = " ".join(shlex.quote(o) for o in sharing_options(driver_class_archive()))
         user = settings.get(DRIVER_OPTIONS)
         if own:
             settings[DRIVER_OPTIONS] = f"{own} {user}" if user else own
