@@ -1,14 +1,16 @@
-"""The driver JVM's class-data-sharing archive: made once, mapped by later sessions, harmless when stale."""
+"""The driver JVM's start: the class-data-sharing archive (made once, mapped later, harmless when stale) and its compilers."""
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
-from jobs.runtime import class_archive
 from jobs.pipeline.dump_classes import make_archive
+from jobs.runtime import class_archive
 from jobs.runtime.class_archive import sharing_options
 from jobs.runtime.session import driver_class_archive
 
@@ -18,7 +20,8 @@ from .conftest import REPO
 SESSION = (
     "from jobs.runtime.session import build_session\n"
     "import sys\n"
-    "spark = build_session('local[1]', conf={'spark.driver.extraJavaOptions': sys.argv[1]} if sys.argv[1] else None)\n"
+    "spark = build_session('local[1]', conf={'spark.driver.extraJavaOptions': sys.argv[1]} if sys.argv[1] else None,\n"
+    "                      quick_jit=sys.argv[2] == 'quick')\n"
     "jvm = spark.sparkContext._jvm\n"
     "args = jvm.java.lang.management.ManagementFactory.getRuntimeMXBean().getInputArguments()\n"
     "print('ARGS', ' '.join(str(a) for a in args))\n"
@@ -26,9 +29,9 @@ SESSION = (
 )
 
 
-def _session(archive_dir, options: str = "") -> subprocess.CompletedProcess:
+def _session(archive_dir, options: str = "", jit: str = "full") -> subprocess.CompletedProcess:
     env = {**os.environ, class_archive.DIR_VARIABLE: str(archive_dir)}
-    return subprocess.run([sys.executable, "-c", SESSION, options], cwd=REPO, env=env, capture_output=True,
+    return subprocess.run([sys.executable, "-c", SESSION, options, jit], cwd=REPO, env=env, capture_output=True,
                           text=True, timeout=300)
 
 
@@ -64,9 +67,10 @@ def test_made_archive_is_mapped_by_later_sessions_and_a_broken_one_is_ignored(tm
         del os.environ[class_archive.DIR_VARIABLE]
 
     # -Xshare:on (the user's options come last and win) makes a JVM that cannot map it fail to start.
-    mapped = _session(tmp_path, "-Xshare:on")
+    mapped = _session(tmp_path, "-Xshare:on", jit="quick")
     assert mapped.returncode == 0, mapped.stderr[-2000:]
     assert f"-XX:SharedArchiveFile={made}" in mapped.stdout and "-Xshare:on" in mapped.stdout
+    assert "-XX:TieredStopAtLevel=1" in mapped.stdout
     assert "ROWS 5" in mapped.stdout
 
     made.write_bytes(b"not an archive")
@@ -74,5 +78,36 @@ def test_made_archive_is_mapped_by_later_sessions_and_a_broken_one_is_ignored(tm
     assert refused.returncode != 0
     ignored = _session(tmp_path)  # the default: a broken archive is skipped, silently
     assert ignored.returncode == 0, ignored.stderr[-2000:]
-    assert "ROWS 5" in ignored.stdout
+    assert "ROWS 5" in ignored.stdout and "TieredStopAtLevel" not in ignored.stdout
     assert "cds" not in ignored.stderr.lower() and "shared archive" not in ignored.stderr.lower()
+
+
+def test_a_small_run_compiles_with_c1_only_and_a_large_or_unknown_one_with_c2(tmp_path):
+    from jobs.cli.all_pairs import QUICK_RUN_PAIRS, quick_jit
+    from jobs.pipeline.run import planned_pairs
+
+    from .mocap_helpers import SAMPLE
+    from .spark_helpers import job_config
+
+    config = job_config(SAMPLE, tmp_path / "out")
+    assert planned_pairs(config) == 3  # 3 new trials, no results yet
+    assert quick_jit(config) and 3 <= QUICK_RUN_PAIRS
+    assert quick_jit(replace(config, spark=replace(config.spark, jit="quick")))
+    assert not quick_jit(replace(config, spark=replace(config.spark, jit="full")))
+    library = tmp_path / "many"
+    library.mkdir()
+    features = np.zeros((2, 30), np.float32)
+    for k in range(320):  # 320 x 319 / 2 = 51,040 pairs
+        np.save(library / f"s{k:03d}.npy", features)
+    assert planned_pairs(replace(config, library=library)) == 51_040 > QUICK_RUN_PAIRS
+    assert not quick_jit(replace(config, library=library))
+    assert not quick_jit(replace(config, library=tmp_path / "missing"))  # the run itself will say why
+
+
+def test_planned_pairs_of_a_joined_library_count_only_what_is_new(sample_results):
+    from jobs.pipeline.run import planned_pairs
+
+    from .mocap_helpers import SAMPLE
+    from .spark_helpers import job_config
+
+    assert planned_pairs(job_config(SAMPLE, sample_results)) == 0

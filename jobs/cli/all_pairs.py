@@ -11,7 +11,7 @@ from pathlib import Path
 
 from jobs.cli.errors import EXIT_BUSY, EXIT_FAILED, EXIT_OK, one_line
 from jobs.runtime.config import Config, ConfigError, load_config
-from jobs.pipeline.run import run_all_pairs
+from jobs.pipeline.run import planned_pairs, run_all_pairs
 from jobs.runtime.storage import folder_argument
 from wtsj_core.join import METHODS
 
@@ -105,7 +105,8 @@ def run_from_args(args, show_connections: bool = False) -> int:
         under_submit = "PYSPARK_GATEWAY_PORT" in os.environ and not args.master
         ui = config.spark.ui == "on" or (config.spark.ui == "auto" and sys.stderr.isatty())
         spark = build_session(None if under_submit else config.spark.master, conf=session_conf(config), ui=ui,
-                              object_store=is_object_store(config.out) or is_object_store(config.library))
+                              object_store=is_object_store(config.out) or is_object_store(config.library),
+                              quick_jit=quick_jit(config))
         if ui and spark.sparkContext.uiWebUrl:
             print(f"Spark UI: {spark.sparkContext.uiWebUrl}")
         from jobs.runtime.shipping import ship_project
@@ -138,6 +139,31 @@ def run_from_args(args, show_connections: bool = False) -> int:
     if show_connections and summary.status in ("done", "nothing new"):
         print_connections(config)
     return EXIT_OK
+
+
+QUICK_RUN_PAIRS = 50_000  # spark.jit = "auto": at most this many pairs to join run on C1 alone
+
+
+def quick_jit(config: Config) -> bool:
+    """Whether the run's driver JVM compiles with C1 only (``spark.jit``; "auto" by the run's size).
+
+    Parameters
+    ----------
+    config : Config
+
+    Returns
+    -------
+    bool
+        True for "quick", False for "full"; for "auto", whether the run would join at most
+        :data:`QUICK_RUN_PAIRS` pairs (:func:`jobs.pipeline.run.planned_pairs`). An estimate
+        that fails (the run will say why) counts as a large run.
+    """
+    if config.spark.jit != "auto":
+        return config.spark.jit == "quick"
+    try:
+        return planned_pairs(config) <= QUICK_RUN_PAIRS
+    except Exception:  # noqa: BLE001  (only the compilers are chosen here)
+        return False
 
 
 def session_conf(config: Config) -> dict:

@@ -312,6 +312,32 @@ def _plan_step(run: _Run):
     return done, current, marks, to_ingest, removed
 
 
+def planned_pairs(config) -> int:
+    """Pairs a run of ``config`` would join, estimated from the listing and the results folder.
+
+    Nothing is written and no lease is taken; Spark need not have started. Files that are new or
+    changed count as new sequences; a sequence ingested by a run that died before joining it
+    does not count. The job uses it only to choose its JVM's compilers.
+
+    Parameters
+    ----------
+    config : jobs.runtime.config.Config
+
+    Returns
+    -------
+    int
+        ``n (n - 1) / 2 - o (o - 1) / 2`` for ``n`` sequences listed, ``o`` of them unchanged.
+    """
+    from .ingest import library_listing
+
+    rows = _sequence_rows(config.out)
+    current = current_versions(rows, done_run_ids(read_run_log(config.out)))
+    listed, stats = library_listing(config.library)
+    to_ingest, _ = plan_ingest(listed, stats, current, rows, config.ingest.key())
+    total, old = len(listed), len(listed) - len(to_ingest)
+    return total * (total - 1) // 2 - old * (old - 1) // 2
+
+
 def _joined_marks(run: _Run, valid_runs) -> set:
     j = run.config.join
     if not valid_runs:

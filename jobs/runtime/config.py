@@ -106,6 +106,7 @@ class SparkConfig:
     partitions: int
     conf: dict
     ui: str = "auto"  # Spark UI and progress bar: "auto" (when stderr is a terminal), "on" or "off"
+    jit: str = "auto"  # the driver JVM's compilers: "quick" (C1), "full" (C1 and C2), "auto" (by run size)
 
 
 @dataclass(frozen=True)
@@ -145,13 +146,13 @@ _SCHEMA = {
     "skeleton": {"up": (str,), "joints": (dict,)},
     "grid": {"dims": (int,), "seed": (int,)},
     "paths": {"library": (str,), "out": (str,)},
-    "spark": {"master": (str,), "partitions": (int,), "conf": (dict,), "ui": (str,)},
+    "spark": {"master": (str,), "partitions": (int,), "conf": (dict,), "ui": (str,), "jit": (str,)},
     "runs": {"lease_timeout": (int, float), "wait": (int, float)},
     "splice": {"blend_seconds": (int, float)},
     "storage": {"endpoint": (str,), "region": (str,), "path_style": (bool,)},
 }
 # Keys a config file may leave out, and their values then (older files predate them).
-_OPTIONAL = {"min_seconds": None, "frame_rate": 120.0, "up": "auto", "joints": {}, "ui": "auto",
+_OPTIONAL = {"min_seconds": None, "frame_rate": 120.0, "up": "auto", "joints": {}, "ui": "auto", "jit": "auto",
              "blend_seconds": 0.25, "endpoint": "", "region": "", "path_style": False}
 _MAX_GRID_DIMS = 6
 
@@ -295,6 +296,8 @@ def _build(flat: dict, path: Path) -> Config:
         raise ConfigError(f"runs.wait must be a number of seconds >= 0, got {wait!r}")
     if flat["ui"] not in ("auto", "on", "off"):
         raise ConfigError(f"spark.ui must be \"auto\", \"on\" or \"off\", got {flat['ui']!r}")
+    if flat["jit"] not in ("auto", "quick", "full"):
+        raise ConfigError(f"spark.jit must be \"auto\", \"quick\" or \"full\", got {flat['jit']!r}")
     for key, value in flat["conf"].items():
         if isinstance(value, dict) or isinstance(value, list):
             raise ConfigError(f"spark.conf.{key} must be a string, number or boolean")
@@ -313,7 +316,7 @@ def _build(flat: dict, path: Path) -> Config:
     return Config(
         JoinConfig(float(eps), int(l), float(delta), method, min_seconds),
         GridConfig(int(dims), int(seed)),
-        SparkConfig(str(flat["master"]), int(partitions), dict(flat["conf"]), flat["ui"]),
+        SparkConfig(str(flat["master"]), int(partitions), dict(flat["conf"]), flat["ui"], flat["jit"]),
         resolve("library", flat["library"]),
         resolve("out", flat["out"]),
         RunsConfig(float(lease_timeout), float(wait)),

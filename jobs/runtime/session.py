@@ -18,6 +18,7 @@ DELTA_PACKAGE = "io.delta:delta-spark_2.13:4.1.0"  # matches the pinned delta-sp
 MIN_JAVA = 17
 PYTHON_SETTING = "spark.pyspark.python"
 DRIVER_OPTIONS = "spark.driver.extraJavaOptions"
+QUICK_JIT = "-XX:TieredStopAtLevel=1"  # the driver JVM compiles with C1 only
 LOG4J2_CONFIG = Path(__file__).with_name("log4j2.properties")
 LOG_PROPERTY = "wtsj.spark.log"  # the log file's path, read by LOG4J2_CONFIG
 
@@ -224,7 +225,8 @@ def _launch_quiet_gateway(launch_conf):
 
 
 def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf: dict | None = None,
-                  ui: bool = False, object_store: bool = False, class_archive: bool = True):
+                  ui: bool = False, object_store: bool = False, class_archive: bool = True,
+                  quick_jit: bool = False):
     """Create (or reuse) a Spark session with Delta Lake.
 
     The executors run the Python that ``spark.pyspark.python`` names (in ``conf``, or given to
@@ -248,6 +250,9 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
     class_archive : bool, optional
         A driver JVM started here maps the classes of :mod:`jobs.runtime.class_archive`'s archive,
         when setup has made it (its options come before ``spark.driver.extraJavaOptions``).
+    quick_jit : bool, optional
+        A driver JVM started here compiles with C1 only (:data:`QUICK_JIT`): seconds less for a
+        small run, whose JVM work is mostly warming up; slower code for a long one.
 
     Returns
     -------
@@ -276,14 +281,16 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
     if master:
         settings["spark.master"] = master
     settings.update({key: str(value) for key, value in (conf or {}).items()})
-    launching = SparkContext._gateway is None and "PYSPARK_GATEWAY_PORT" not in os.environ
-    if class_archive and launching:  # only a JVM started here takes them (spark-submit's has started)
-        from .class_archive import sharing_options
+    from .class_archive import sharing_options
 
-        own = " ".join(shlex.quote(o) for o in sharing_options(driver_class_archive()))
+    # Only a JVM started here takes these (spark-submit's has started already).
+    launching = SparkContext._gateway is None and "PYSPARK_GATEWAY_PORT" not in os.environ
+    own = [*(sharing_options(driver_class_archive()) if class_archive and launching else []),
+           *([QUICK_JIT] if quick_jit and launching else [])]
+    if own:
         user = settings.get(DRIVER_OPTIONS)
-        if own:
-            settings[DRIVER_OPTIONS] = f"{own} {user}" if user else own
+        joined = " ".join(shlex.quote(o) for o in own)
+        settings[DRIVER_OPTIONS] = f"{joined} {user}" if user else joined
     if object_store:
         from jobs.runtime.storage import HADOOP_AWS_PACKAGE
 
