@@ -37,8 +37,8 @@ def make_archive(library: Path | None = None, timeout: float = 600) -> Path:
     -------
     Path
         The archive (:func:`jobs.runtime.session.driver_class_archive`). It appears complete or
-        not at all: the JVM writes a file of its own, renamed into place after the JVM has exited. Archives of other
-        installs in the folder are removed.
+        not at all: the JVM writes a file of its own, renamed into place after the JVM has
+        exited. Archives of other installs in the folder are removed.
 
     Raises
     ------
