@@ -290,15 +290,22 @@ def _sequence_rows(out):
     return tables.read_metadata(out, "sequences", _STATE_COLUMNS)
 
 
-def _plan_step(run: _Run):
-    # What this run must do, decided on the driver (the listing and the version rows are small).
+def _ingest_plan(config):
+    # The counting runs, the current versions, the listing, and what to ingest and remove.
     from .ingest import library_listing
 
-    done = done_run_ids(read_run_log(run.out))
-    rows = _sequence_rows(run.out)
+    out = str(config.out)
+    done = done_run_ids(read_run_log(out))
+    rows = _sequence_rows(out)
     current = current_versions(rows, done)
-    listed, stats = library_listing(run.config.library)
-    to_ingest, removed = plan_ingest(listed, stats, current, rows, run.config.ingest.key())
+    listed, stats = library_listing(config.library)
+    to_ingest, removed = plan_ingest(listed, stats, current, rows, config.ingest.key())
+    return done, current, listed, to_ingest, removed
+
+
+def _plan_step(run: _Run):
+    # What this run must do, decided on the driver (the listing and the version rows are small).
+    done, current, _, to_ingest, removed = _ingest_plan(run.config)
     marks = _joined_marks(run, done)
     if not to_ingest and not removed:
         ok = current[current.status == STATUS_OK]
@@ -328,12 +335,7 @@ def planned_pairs(config) -> int:
     int
         ``n (n - 1) / 2 - o (o - 1) / 2`` for ``n`` sequences listed, ``o`` of them unchanged.
     """
-    from .ingest import library_listing
-
-    rows = _sequence_rows(config.out)
-    current = current_versions(rows, done_run_ids(read_run_log(config.out)))
-    listed, stats = library_listing(config.library)
-    to_ingest, _ = plan_ingest(listed, stats, current, rows, config.ingest.key())
+    _, _, listed, to_ingest, _ = _ingest_plan(config)
     total, old = len(listed), len(listed) - len(to_ingest)
     return total * (total - 1) // 2 - old * (old - 1) // 2
 
