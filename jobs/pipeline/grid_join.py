@@ -22,6 +22,7 @@ import pandas as pd
 
 from wtsj_core.grid import PROJECTION_SAMPLE, cell_keys, cell_side, fit_projection, neighbour_cell_pairs
 
+from .local_rows import local_frame
 from .tiles import tile_groups, tile_sequences, tile_sides
 
 CANDIDATES = "seq_a string, seq_b string"
@@ -250,7 +251,7 @@ def with_new_flags(cells_df, new_ids):
     from pyspark.sql import functions as F
 
     spark = cells_df.sparkSession
-    new = spark.createDataFrame([(s,) for s in sorted(set(new_ids))], "seq_id string").withColumn("is_new", F.lit(True))
+    new = local_frame(spark, [(s,) for s in sorted(set(new_ids))], "seq_id string").withColumn("is_new", F.lit(True))
     return cells_df.join(F.broadcast(new), "seq_id", "left").fillna(False, subset=["is_new"])
 
 

@@ -41,6 +41,7 @@ from jobs.results_folder.schemas import (BLOCKS, JOINED, SEQUENCES, STATUS_ERROR
 from . import tables
 from .caching import CacheScope
 from .current import is_current, publish_current
+from .local_rows import local_frame
 from .metrics import measured
 from .runs import RunSummary, mark_aborted, purge_aborted_rows, read_run_log, run_row
 
@@ -410,13 +411,13 @@ def _ingest_step(run: _Run, done, current, marks, to_ingest, removed, started: "
         try:
             if removed:
                 gone = [removed_row(s, v, src, run.run_id) for s, v, src in removed]
-                frames.append(run.spark.createDataFrame(gone, SEQUENCES))
+                frames.append(local_frame(run.spark, gone, SEQUENCES))
             if to_ingest:
                 # Parsed and summarized once (the blocks while the features are at hand), and kept
                 # as a local checkpoint: the sequences, the blocks and the grid all read that one
                 # parse, and a lost partition fails the run instead of parsing a file again (it may
                 # have changed).
-                files = run.spark.createDataFrame(to_ingest, "seq_id string, version int, subject string, source string")
+                files = local_frame(run.spark, to_ingest, "seq_id string, version int, subject string, source string")
                 storage = run.config.storage if is_object_store(run.config.library) else None
                 ingested = ingest(files, run.run_id, run.config.ingest, delta=run.config.join.delta,
                                   storage=storage).localCheckpoint()
@@ -574,4 +575,4 @@ def _mark_joined_step(run: _Run, library: _Library) -> int:
     # The new sequences are joined at their current versions under these parameters.
     j = run.config.join
     marks = [(s, library.versions[s], j.eps, j.l, j.delta, run.run_id) for s in library.new_ids]
-    return run.append(run.spark.createDataFrame(marks, JOINED), "joined")
+    return run.append(local_frame(run.spark, marks, JOINED), "joined")

@@ -7,6 +7,7 @@ from datetime import datetime, timezone
 from jobs.results_folder.schemas import RUN_ABORTED, RUNS, column_names
 
 from . import tables
+from .local_rows import local_frame
 
 
 @dataclass
@@ -82,7 +83,7 @@ def run_row(spark, config, summary: RunSummary, projection=None):
     row = (summary.run_id, summary.status, summary.started_at, finished, str(config.library), j.eps, j.l,
            j.delta, j.method, config.grid.dims, *counts, proj, float(config.ingest.frame_rate),
            summary.pairs_refined, stages)
-    return spark.createDataFrame([row], RUNS)
+    return local_frame(spark, [row], RUNS)
 
 
 def read_run_log(out):
@@ -114,7 +115,7 @@ def mark_aborted(spark, out, run_ids, append=None) -> None:
         return
     append = append or (lambda df, table: tables.append(df, out, table))
     rows = [(r, RUN_ABORTED, *([None] * (len(column_names(RUNS)) - 2))) for r in ids]
-    append(spark.createDataFrame(rows, RUNS).withColumn("finished_at", F.current_timestamp()), "runs")
+    append(local_frame(spark, rows, RUNS).withColumn("finished_at", F.current_timestamp()), "runs")
 
 
 def purge_aborted_rows(spark, out) -> list[str]:

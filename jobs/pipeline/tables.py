@@ -5,6 +5,8 @@ from pathlib import Path
 
 from jobs.runtime.storage import delta_location, is_object_store, table_location
 
+from .local_rows import local_frame
+
 TABLES = ("sequences", "blocks", "connections", "joined", "runs")
 # Table properties set when an append creates the table. The connections keep file statistics
 # only of the columns readers skip files by (the parameter set and the run): every file of a run
@@ -33,7 +35,7 @@ def spark_table(spark, out, name: str, schema: str):
     """Read ``out/name`` as a Spark DataFrame, or an empty one with ``schema`` if it does not exist yet."""
     if is_table(spark, out, name):
         return spark.read.format("delta").load(table_path(out, name))
-    return spark.createDataFrame([], schema)
+    return local_frame(spark, [], schema)
 
 
 def read_metadata(out, name: str, columns: list[str], filters=None):

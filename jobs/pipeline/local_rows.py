@@ -1,0 +1,52 @@
+"""DataFrames of a few rows the driver holds (run log rows, file lists, marks), made in the JVM.
+
+``spark.createDataFrame`` of a Python list pickles the rows through Python workers of their own:
+Spark keeps one worker pool for plain RDD functions and another for the pandas and Arrow UDFs, so
+the first such list in a run starts a second Python daemon and its workers, about a second of a
+small run. An Arrow table is handed to the JVM directly and starts no Python worker.
+"""
+from __future__ import annotations
+
+from datetime import datetime
+
+
+def local_frame(spark, rows, schema: str):
+    """A DataFrame of ``rows``, equal to ``spark.createDataFrame(rows, schema)``, built from Arrow.
+
+    Parameters
+    ----------
+    spark : pyspark.sql.SparkSession
+    rows : sequence of tuple
+        Values in the order of ``schema``'s columns; structs as tuples, arrays as lists, None for
+        nulls. A timestamp without a time zone is local time, as Spark reads Python datetimes.
+    schema : str
+        The columns as a DDL string (``"seq_id string, version int"``).
+
+    Returns
+    -------
+    pyspark.sql.DataFrame
+    """
+    import pyarrow as pa
+    from pyspark.sql.pandas.types import to_arrow_schema
+    from pyspark.sql.types import StructType, TimestampType
+
+    struct = StructType.fromDDL(schema)
+    arrow = to_arrow_schema(struct)
+    rows = list(rows)
+    for row in rows:
+        if len(row) != len(struct.fields):
+            raise ValueError(f"a row of {len(row)} values for the {len(struct.fields)} columns of {schema!r}")
+    columns = []
+    for k, (field, arrow_field) in enumerate(zip(struct.fields, arrow)):
+        values = [row[k] for row in rows]
+        if isinstance(field.dataType, TimestampType):
+            values = [_aware(v) for v in values]
+        columns.append(pa.array(values, type=arrow_field.type))
+    return spark.createDataFrame(pa.Table.from_arrays(columns, schema=arrow), struct)
+
+
+def _aware(value):
+    # Spark takes a naive datetime as local time; Arrow would take it as UTC.
+    if isinstance(value, datetime) and value.tzinfo is None:
+        return value.astimezone()
+    return value

@@ -1,0 +1,68 @@
+"""Driver-side rows made into DataFrames through Arrow equal Spark's own list path, row for row."""
+from datetime import datetime, timedelta, timezone
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from jobs.pipeline.local_rows import local_frame
+from jobs.results_folder.schemas import JOINED, RUNS, SEQUENCES
+
+texts = st.one_of(st.none(), st.text(max_size=8))
+ints = st.one_of(st.none(), st.integers(-(2**31), 2**31 - 1))
+longs = st.one_of(st.none(), st.integers(-(2**63), 2**63 - 1))
+doubles = st.one_of(st.none(), st.floats(allow_nan=False, width=64))
+stamps = st.one_of(st.none(), st.datetimes(min_value=datetime(1990, 1, 1), max_value=datetime(2100, 1, 1)),
+                   st.datetimes(min_value=datetime(1990, 1, 1), max_value=datetime(2100, 1, 1),
+                                timezones=st.just(timezone(timedelta(hours=-5)))).map(lambda d: d),
+                   st.just(datetime(2026, 12, 17, 15, 0, tzinfo=timezone.utc)))
+stage_rows = st.one_of(st.none(), st.lists(st.tuples(texts, doubles, longs, longs, longs, longs), max_size=3))
+run_rows = st.tuples(texts, texts, stamps, stamps, texts, doubles, ints, doubles, texts, ints,
+                     *[longs] * 8, doubles, st.one_of(st.none(), st.lists(doubles, max_size=4)), doubles,
+                     longs, stage_rows)
+joined_rows = st.tuples(texts, ints, doubles, ints, doubles, texts)
+
+
+def _same(spark, rows, schema):
+    ours = local_frame(spark, rows, schema)
+    theirs = spark.createDataFrame(rows, schema)
+    assert ours.schema == theirs.schema
+    assert ours.collect() == theirs.collect()
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(rows=st.lists(run_rows, max_size=3))
+def test_run_log_rows_equal_the_list_path(spark, rows):
+    _same(spark, rows, RUNS)
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(rows=st.lists(joined_rows, max_size=4))
+def test_joined_marks_equal_the_list_path(spark, rows):
+    _same(spark, rows, JOINED)
+
+
+def test_removed_sequence_rows_and_an_empty_list(spark):
+    other = [("a/b.bvh", 10, 123456789, "ff" * 32)]
+    row = ("s1", 2, "07", "07/s1.bvh", None, None, None, other, "key", 120.0, None, None, None, [0.5, -1.25],
+           "removed", "gone from the library", "run-1")
+    _same(spark, [row, (None,) * 17], SEQUENCES)
+    _same(spark, [], "seq_id string, version int, subject string, source string")
+
+
+def test_a_row_of_the_wrong_width_is_refused(spark):
+    with pytest.raises(ValueError, match="2 values for the 3 columns"):
+        local_frame(spark, [("a", 1)], "a string, b int, c int")
+
+
+def test_naive_timestamps_are_local_time_as_in_the_list_path(spark, monkeypatch):
+    import time
+
+    monkeypatch.setenv("TZ", "America/New_York")
+    time.tzset()
+    try:
+        rows = [("r", "done", datetime(2026, 7, 1, 12, 30), datetime(2026, 1, 1, 0, 0, 1), *[None] * 19)]
+        _same(spark, rows, RUNS)
+    finally:
+        monkeypatch.undo()
+        time.tzset()
