@@ -19,6 +19,7 @@ MIN_JAVA = 17
 PYTHON_SETTING = "spark.pyspark.python"
 DRIVER_OPTIONS = "spark.driver.extraJavaOptions"
 QUICK_JIT = "-XX:TieredStopAtLevel=1"  # the driver JVM compiles with C1 only
+DAEMON_SETTING = "spark.python.daemon.module"
 LOG4J2_CONFIG = Path(__file__).with_name("log4j2.properties")
 LOG_PROPERTY = "wtsj.spark.log"  # the log file's path, read by LOG4J2_CONFIG
 
@@ -138,6 +139,33 @@ def worker_python(conf: Mapping | None = None, jvm_conf: Mapping | None = None,
     return sys.executable
 
 
+def worker_daemon_module(settings: Mapping, python: str) -> str | None:
+    """The Python daemon module a session should name, or None to leave Spark's.
+
+    Parameters
+    ----------
+    settings : mapping
+        The session's Spark settings so far (``spark.master``, and the user's own).
+    python : str
+        The executors' Python (:func:`worker_python`).
+
+    Returns
+    -------
+    str or None
+        :data:`jobs.runtime.worker_daemon.MODULE` for a local master whose workers run this
+        interpreter (which has this project), when the settings name no daemon module of their own.
+    """
+    import shutil
+
+    from .worker_daemon import MODULE
+
+    if DAEMON_SETTING in settings or not str(settings.get("spark.master", "")).startswith("local"):
+        return None
+    found = shutil.which(python)
+    same = found is not None and os.path.realpath(found) == os.path.realpath(sys.executable)
+    return MODULE if same else None
+
+
 @contextlib.contextmanager
 def spark_output(quiet: bool) -> Iterator[None]:
     """Choose, for the sessions built inside the block, where a newly started JVM's output goes.
@@ -226,7 +254,7 @@ def _launch_quiet_gateway(launch_conf):
 
 def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf: dict | None = None,
                   ui: bool = False, object_store: bool = False, class_archive: bool = True,
-                  quick_jit: bool = False):
+                  quick_jit: bool = False, worker_daemon: bool = True):
     """Create (or reuse) a Spark session with Delta Lake.
 
     The executors run the Python that ``spark.pyspark.python`` names (in ``conf``, or given to
@@ -253,6 +281,10 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
     quick_jit : bool, optional
         A driver JVM started here compiles with C1 only (:data:`QUICK_JIT`): seconds less for a
         small run, whose JVM work is mostly warming up; slower code for a long one.
+    worker_daemon : bool, optional
+        With a local master started here whose workers run this interpreter, the Python workers
+        fork from :mod:`jobs.runtime.worker_daemon`, which has done their imports once, unless
+        ``conf`` names another ``spark.python.daemon.module``.
 
     Returns
     -------
@@ -312,6 +344,9 @@ def build_session(master: str | None = "local[*]", app_name: str = "wtsj", conf:
         os.environ["PYSPARK_PYTHON"] = python
         os.environ.setdefault("PYSPARK_DRIVER_PYTHON", sys.executable)
         settings[PYTHON_SETTING] = python
+        daemon = worker_daemon_module(settings, python) if worker_daemon and launching else None
+        if daemon:
+            settings[DAEMON_SETTING] = daemon
     builder = SparkSession.builder
     for key, value in settings.items():
         builder = builder.config(key, value)
