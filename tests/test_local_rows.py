@@ -5,7 +5,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jobs.pipeline.local_rows import local_frame
+from jobs.pipeline.local_rows import local_frame, rows_with_keys
 from jobs.results_folder.schemas import JOINED, RUNS, SEQUENCES
 
 texts = st.one_of(st.none(), st.text(max_size=8))
@@ -66,3 +66,21 @@ def test_naive_timestamps_are_local_time_as_in_the_list_path(spark, monkeypatch)
     finally:
         monkeypatch.undo()
         time.tzset()
+
+
+small_ids = st.one_of(st.none(), st.sampled_from(["a", "b", "c#1", "d'x", ""]))
+small_versions = st.one_of(st.none(), st.integers(0, 3))
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(rows=st.lists(st.tuples(small_ids, small_versions, st.integers(-(2**63), 2**63 - 1)), max_size=12),
+       keys=st.lists(st.tuples(small_ids, small_versions), max_size=6))
+def test_rows_with_keys_keeps_what_a_python_filter_keeps(spark, rows, keys):
+    df = spark.createDataFrame(rows, "seq_id string, version int, value long")
+    wanted = {k for k in keys if None not in k}  # a null key matches nothing, as in SQL
+    expected = sorted((r for r in rows if (r[0], r[1]) in wanted), key=repr)
+    got = rows_with_keys(df, keys, "seq_id string, version int").collect()
+    assert sorted((tuple(r) for r in got), key=repr) == expected
+    one = rows_with_keys(df, [(k[0],) for k in keys], "seq_id string").collect()
+    ids = {k[0] for k in keys if k[0] is not None}
+    assert sorted((tuple(r) for r in one), key=repr) == sorted((r for r in rows if r[0] in ids), key=repr)

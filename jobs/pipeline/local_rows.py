@@ -50,3 +50,31 @@ def _aware(value):
     if isinstance(value, datetime) and value.tzinfo is None:
         return value.astimezone()
     return value
+
+
+def rows_with_keys(df, keys, schema: str):
+    """The rows of ``df`` whose key columns equal one of ``keys``: a filter by a set of values.
+
+    ``Column.isin`` makes one JVM call per value; this hands the values over as one Arrow table
+    (:func:`local_frame`) and keeps the matching rows by a broadcast left-semi join, so each row
+    of ``df`` appears at most once, as with ``isin``, and null keys match nothing.
+
+    Parameters
+    ----------
+    df : pyspark.sql.DataFrame
+    keys : sequence of tuple
+        Key values, in the order of ``schema``'s columns.
+    schema : str
+        The key columns of ``df`` as a DDL string (``"seq_id string, version int"``).
+
+    Returns
+    -------
+    pyspark.sql.DataFrame
+        ``df``'s columns, its matching rows.
+    """
+    from pyspark.sql import functions as F
+    from pyspark.sql.types import StructType
+
+    # A key with a null matches nothing (nor would it sort among the others).
+    wanted = local_frame(df.sparkSession, sorted({tuple(k) for k in keys if None not in k}), schema)
+    return df.join(F.broadcast(wanted), StructType.fromDDL(schema).fieldNames(), "left_semi")

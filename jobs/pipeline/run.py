@@ -41,7 +41,7 @@ from jobs.results_folder.schemas import (BLOCKS, JOINED, SEQUENCES, STATUS_ERROR
 from . import tables
 from .caching import CacheScope
 from .current import is_current, publish_current
-from .local_rows import local_frame
+from .local_rows import local_frame, rows_with_keys
 from .metrics import measured
 from .runs import RunSummary, mark_aborted, purge_aborted_rows, read_run_log, run_row
 
@@ -450,12 +450,11 @@ def _ingest_step(run: _Run, done, current, marks, to_ingest, removed, started: "
 
 
 def _current_rows(run: _Run, df, library: _Library):
-    # Rows of the current versions, written by runs that count (a plain filter: no join stage).
+    # Rows of the current versions, written by runs that count.
     from pyspark.sql import functions as F
 
-    keys = sorted(f"{seq_id}#{version}" for seq_id, version in library.versions.items())
     df = df.where(F.col("run_id").isin(sorted(library.valid_runs)))
-    return df.where(F.concat_ws("#", F.col("seq_id"), F.col("version").cast("string")).isin(keys))
+    return rows_with_keys(df, library.versions.items(), "seq_id string, version int")
 
 
 def _summarize_step(run: _Run, library: _Library):
@@ -485,7 +484,7 @@ def _summarize_step(run: _Run, library: _Library):
             parts = [blocks_of_ingested(library.ingested, delta, run.run_id, made)] if made else []
             if rest:
                 seqs = tables.spark_table(run.spark, run.out, "sequences", SEQUENCES).where(F.col("status") == STATUS_OK)
-                seqs = _current_rows(run, seqs.where(F.col("seq_id").isin(rest)), library)
+                seqs = _current_rows(run, rows_with_keys(seqs, [(s,) for s in rest], "seq_id string"), library)
                 parts.append(summarize_sequences(seqs, delta, run.run_id))
             blocks = parts[0] if len(parts) == 1 else parts[0].unionByName(parts[1])
             stage.rows_out = run.append(blocks, "blocks")

@@ -8,6 +8,8 @@ import pandas as pd
 
 from jobs.results_folder.schemas import BLOCKS, STATUS_OK
 
+from .local_rows import rows_with_keys
+
 
 def features_of(row) -> np.ndarray:
     """Return the ``(n_frames, dim)`` float32 feature matrix of a ``sequences`` row."""
@@ -75,7 +77,7 @@ def blocks_of_ingested(ingested_df, delta: float, run_id: str, seq_ids=None):
 
     rows = ingested_df.where(F.col("status") == STATUS_OK)
     if seq_ids is not None:
-        rows = rows.where(F.col("seq_id").isin(sorted(seq_ids)))
+        rows = rows_with_keys(rows, [(s,) for s in seq_ids], "seq_id string")
     exploded = rows.select(
         "seq_id", "version", "dim", "block_refs",
         F.posexplode(F.arrays_zip("block_start", "block_end", "block_ref_index")).alias("block_idx", "block"))
