@@ -450,10 +450,9 @@ def _ingest_step(run: _Run, done, current, marks, to_ingest, removed, started: "
 
 
 def _current_rows(run: _Run, df, library: _Library):
-    # Rows of the current versions, written by runs that count.
-    from pyspark.sql import functions as F
-
-    df = df.where(F.col("run_id").isin(sorted(library.valid_runs)))
+    # Rows of the current versions, written by runs that count (a scheduled library's runs
+    # number thousands in time, so neither set goes through Column.isin).
+    df = rows_with_keys(df, [(r,) for r in library.valid_runs], "run_id string")
     return rows_with_keys(df, library.versions.items(), "seq_id string, version int")
 
 
