@@ -198,3 +198,17 @@ def test_the_rig_table_in_docs_is_the_code_table():
         cells = [cell.strip().strip("`") for cell in line.strip("|").split("|")]
         rows[cells[0]] = cells[1:]
     assert rows == {point: [RIGS[rig][point] for rig in rigs] for point in BODY_POINTS}
+
+
+def test_a_kept_answer_is_a_fresh_copy_and_the_joint_map_is_part_of_its_key():
+    names = list(RIGS["motionbuilder"][point] for point in BODY_POINTS) + ["Spine"]
+    rig, first = resolve_body_points(names)
+    first["root"] = 99
+    assert resolve_body_points(names) == (rig, {point: k for k, point in enumerate(BODY_POINTS)})
+    # The same names with a map that moves the root to the extra joint: another answer.
+    moved = resolve_body_points(names, {"root": "Spine"})[1]
+    assert moved["root"] == len(BODY_POINTS) and resolve_body_points(names)[1]["root"] == 0
+    with pytest.raises(RigError, match="no joint for body points"):
+        resolve_body_points(names[1:])
+    with pytest.raises(RigError, match="no joint for body points"):
+        resolve_body_points(names[1:])  # a failure is not kept as an answer

@@ -12,6 +12,7 @@ behind its ``mixamorig:`` namespace) is the clavicle.
 """
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Mapping, Sequence
 
@@ -88,6 +89,9 @@ def resolve_body_points(joint_names: Sequence[str],
                         joint_map: Mapping[str, str] | None = None) -> tuple[str, dict[str, int]]:
     """Find the joint of every body point.
 
+    A library's files mostly share a few skeletons, so the answer is kept per joint-name list
+    and joint map (the rig tables are constants).
+
     Parameters
     ----------
     joint_names : sequence of str
@@ -109,7 +113,14 @@ def resolve_body_points(joint_names: Sequence[str],
         If no rig resolves every point: the message names the missing points of the closest
         rig and lists the joint names the skeleton has.
     """
-    joint_map = dict(joint_map or {})
+    rig, indices = _resolved(tuple(joint_names), tuple(sorted(dict(joint_map or {}).items())))
+    return rig, dict(indices)
+
+
+@functools.lru_cache(maxsize=1024)
+def _resolved(joint_names: tuple[str, ...], joint_map: tuple[tuple[str, str], ...]) -> tuple[str, dict[str, int]]:
+    # resolve_body_points, memoized; a RigError is raised (and not kept) every time.
+    joint_map = dict(joint_map)
     unknown = sorted(set(joint_map) - set(BODY_POINTS))
     if unknown:
         raise RigError(f"joint map names unknown body points {', '.join(unknown)} "
