@@ -2,8 +2,8 @@
 
 ``spark.createDataFrame`` of a Python list pickles the rows through Python workers of their own:
 Spark keeps one worker pool for plain RDD functions and another for the pandas and Arrow UDFs, so
-the first such list in a run starts a second Python daemon and its workers, about a second of a
-small run. An Arrow table is handed to the JVM directly and starts no Python worker.
+the first such list in a run starts a second Python daemon and workers of its own, each loading
+its libraries again. An Arrow table is handed to the JVM directly and starts no Python worker.
 """
 from __future__ import annotations
 
