@@ -18,7 +18,8 @@ settings.register_profile(
 settings.load_profile("ci" if os.environ.get("CI") else "default")
 
 # Fixtures that start Spark (directly, or through a job run or the in-process CLI) or a server.
-_SPARK_FIXTURES = {"spark", "sample_results", "sample_expected", "cli", "s3_server", "walk_results", "browser"}
+_SPARK_FIXTURES = {"spark", "sample_results", "sample_expected", "cli", "s3_server", "walk_results", "browser",
+                   "cmu_results"}
 
 
 def pytest_collection_modifyitems(config, items):
@@ -53,6 +54,28 @@ def cmu_dir() -> Path:
     if not (SHARED_CMU / "subjects" / "02" / "02.asf").is_file():
         pytest.fail(f"shared CMU data not found at {SHARED_CMU} (expected ../shared beside the repo)")
     return SHARED_CMU
+
+
+@pytest.fixture(scope="session")
+def cmu_features(cmu_dir: Path) -> dict:
+    """Features of every shared CMU trial, read once per session the way the job reads them.
+
+    Shared by the tests: treat the arrays as read-only.
+    """
+    from .spark_helpers import library_features
+
+    return library_features(cmu_dir)
+
+
+@pytest.fixture(scope="session")
+def cmu_results(spark, cmu_dir: Path, tmp_path_factory) -> tuple:
+    """The all-pairs job run once per session on the shared CMU library: ``(results folder, RunSummary)``."""
+    from jobs.pipeline.run import run_all_pairs
+
+    from .spark_helpers import job_config
+
+    out = tmp_path_factory.mktemp("cmu_results") / "out"
+    return out, run_all_pairs(spark, job_config(cmu_dir, out), log=lambda line: None)
 
 
 @pytest.fixture(scope="session")

@@ -26,7 +26,7 @@ from wtsj_core.mocap import load_features as amc_features
 
 from .mocap_helpers import SAMPLE, SAMPLE_FRAMES, trial_id
 from .naive import naive_close_pairs
-from .spark_helpers import job_config, library_features
+from .spark_helpers import job_config
 
 SAMPLE_IDS = sorted(SAMPLE_FRAMES)
 
@@ -286,8 +286,8 @@ def test_lookup_keeps_pairs_at_the_threshold_exactly():
     assert own == inside.tolist()
 
 
-def test_online_index_on_the_shared_cmu_library_prunes_and_stays_exact(cmu_dir):
-    library = library_features(cmu_dir)
+def test_online_index_on_the_shared_cmu_library_prunes_and_stays_exact(cmu_features):
+    library = cmu_features
     index = BlockIndex.from_features(library, 0.25, 60, 0.1, dims=2)
     axes = index.projection
     assert np.allclose(axes @ axes.T, np.eye(2), atol=1e-12)

@@ -16,6 +16,8 @@ import subprocess
 import sys
 import zipfile
 
+import pytest
+
 from jobs.runtime.shipping import project_zip
 
 PROBE = """
@@ -45,16 +47,25 @@ def probe(zip_path, cache_dir, cwd) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def test_a_second_unpacked_copy_of_the_zip_loads_the_kernels_the_first_compiled(tmp_path):
-    (tmp_path / "build").mkdir()
-    bundle = project_zip(tmp_path / "build")
-    first, second = tmp_path / "app-1", tmp_path / "app-2"
-    for folder in (first, second):
-        folder.mkdir()
-        shutil.copy(bundle, folder / bundle.name)
-    cache = tmp_path / "numba-cache"
-    one = probe(first / bundle.name, cache, tmp_path)
-    assert str(first / bundle.name) in one["file"]  # imported from the zip, not the checkout
+@pytest.fixture(scope="module")
+def compiled(tmp_path_factory):
+    """The project zip, a numba cache folder, and the probe of a first unpacked copy that filled it."""
+    root = tmp_path_factory.mktemp("shipped")
+    (root / "build").mkdir()
+    bundle = project_zip(root / "build")
+    first = root / "app-1"
+    first.mkdir()
+    shutil.copy(bundle, first / bundle.name)
+    cache = root / "numba-cache"
+    return bundle, cache, first / bundle.name, probe(first / bundle.name, cache, root)
+
+
+def test_a_second_unpacked_copy_of_the_zip_loads_the_kernels_the_first_compiled(compiled, tmp_path):
+    bundle, cache, first, one = compiled
+    second = tmp_path / "app-2"
+    second.mkdir()
+    shutil.copy(bundle, second / bundle.name)
+    assert str(first) in one["file"]  # imported from the zip, not the checkout
     assert one["misses"] == 1 and one["hits"] == 0
     two = probe(second / bundle.name, cache, tmp_path)
     assert str(second / bundle.name) in two["file"]
@@ -70,16 +81,12 @@ def changed_copy(bundle, target, module: str):
             copy.writestr(item, data + b"\n# changed\n" if item.filename == module else data)
 
 
-def test_a_change_to_another_module_of_the_zip_compiles_again(tmp_path):
-    (tmp_path / "build").mkdir()
-    bundle = project_zip(tmp_path / "build")
-    first, second = tmp_path / "app-1", tmp_path / "app-2"
-    first.mkdir()
+def test_a_change_to_another_module_of_the_zip_compiles_again(compiled, tmp_path):
+    bundle, cache, _, one = compiled
+    second = tmp_path / "app-2"
     second.mkdir()
-    shutil.copy(bundle, first / bundle.name)
     # reach_and_opens is in wtsj_core/reach.py; the flood, which calls it, changes.
     changed_copy(bundle, second / bundle.name, "wtsj_core/flooding.py")
-    cache = tmp_path / "numba-cache"
-    assert probe(first / bundle.name, cache, tmp_path)["misses"] == 1
+    assert one["misses"] == 1
     two = probe(second / bundle.name, cache, tmp_path)
     assert two["misses"] == 1 and two["hits"] == 0

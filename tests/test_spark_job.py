@@ -18,10 +18,10 @@ from .spark_helpers import (
 
 
 
-def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_dir, tmp_path):
-    summary = run_all_pairs(spark, job_config(cmu_dir, tmp_path / "out"))
-    got = job_connections(spark, tmp_path / "out")
-    expected = expected_connections(library_features(cmu_dir), 0.25, 60)
+def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_results, cmu_features):
+    out, summary = cmu_results
+    got = job_connections(spark, out)
+    expected = expected_connections(cmu_features, 0.25, 60)
     assert len(got) == len(set(got)), "duplicate connection rows"
     assert set(got) == expected and len(expected) > 0
     assert summary.status == "done" and summary.sequences_total == 24 and summary.pairs_considered == 276
@@ -30,7 +30,7 @@ def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_dir, tmp_path):
     assert summary.connectable_pairs == len({(a, b) for a, b, *_ in expected})
     assert summary.connections == len(expected)
     # The done row of the runs table holds the same counts and every stage's measurements.
-    runs = read_table(tmp_path / "out", "runs")
+    runs = read_table(out, "runs")
     done = runs[runs.status == "done"].iloc[0]
     assert (done.pairs_refined, done.connections) == (summary.pairs_refined, summary.connections)
     stages = {s["stage"]: s for s in done.stages}
@@ -43,21 +43,20 @@ def test_job_equals_core_on_the_shared_cmu_library(spark, cmu_dir, tmp_path):
     # The connections keep file statistics of the columns readers skip files by, and only those.
     from deltalake import DeltaTable
 
-    added = DeltaTable(str(tmp_path / "out" / "connections")).get_add_actions(flatten=True)
+    added = DeltaTable(str(out / "connections")).get_add_actions(flatten=True)
     added = pa.table(added).to_pydict()
     stats = {c.split(".", 1)[1] for c in added if c.startswith("min.")}
     assert stats == {"eps", "l", "delta", "run_id"} and set(added["min.run_id"]) == {done.run_id}
 
 
-def test_job_families_and_representatives_equal_the_references_per_pair(cmu_dir, tmp_path, spark):
+def test_job_families_and_representatives_equal_the_references_per_pair(cmu_results, cmu_features):
     from jobs.results import library_connections, resolve_run
 
     from .naive import naive_best_path, naive_representatives, naive_transition_families
 
-    out = tmp_path / "out"
-    run_all_pairs(spark, job_config(cmu_dir, out), log=lambda line: None)
+    out, _ = cmu_results
     conns = library_connections(out, resolve_run(out))
-    features = library_features(cmu_dir)
+    features = cmu_features
     assert len(conns) and conns.representative.any()
     for (a, b), group in conns.groupby(["seq_a", "seq_b"]):
         rows = group[["a_start", "a_end", "b_start", "b_end"]].to_numpy().tolist()
