@@ -81,7 +81,7 @@ def _dump(partial: Path, library: Path | None) -> None:
     from .run import run_all_pairs
 
     with spark_output(quiet=True):
-        spark = build_session("local[*]", app_name="wtsj-class-archive", class_archive=False,
+        spark = build_session("local[*]", app_name="wtsj-class-archive", class_archive=False, quick_jit=True,
                               conf={"spark.driver.extraJavaOptions": f"-XX:ArchiveClassesAtExit={partial}"})
     with tempfile.TemporaryDirectory(prefix="wtsj-class-archive-") as out:
         config = load_config(None, library=str(library or SAMPLE), out=out)
