@@ -80,6 +80,7 @@ def _dump(partial: Path, library: Path | None) -> None:
     from .precompile import SAMPLE
     from .run import run_all_pairs
 
+    # C1 only: the archive holds classes, not compiled code, and C2 only slows this short run.
     with spark_output(quiet=True):
         spark = build_session("local[*]", app_name="wtsj-class-archive", class_archive=False, quick_jit=True,
                               conf={"spark.driver.extraJavaOptions": f"-XX:ArchiveClassesAtExit={partial}"})
