@@ -21,7 +21,8 @@ import numpy as np
 
 from jobs.pipeline.ingest import ingest
 from jobs.pipeline.grid_join import SEQUENCE_CELLS
-from jobs.pipeline.join_pairs import connection_rows, join_tiles
+from jobs.pipeline.join_pairs import CONNECTIONS_SCHEMA, join_tiles
+from jobs.pipeline.task_files import commit_task_files
 from jobs.results_folder.schemas import CONNECTIONS, SEQUENCES
 from jobs.pipeline.summarize import blocks_of_ingested, summarize_sequences
 from jobs.pipeline.tables import append
@@ -165,8 +166,11 @@ def test_join_tiles_equals_naive_join_over_every_pair(spark, tmp_path):
     pairs = list(itertools.combinations(sorted(feats), 2))
     # Every sequence in one grid cell: each pair is a candidate.
     cells = spark.createDataFrame([(s, 2, ["0,0,0"]) for s in feats], SEQUENCE_CELLS)
-    found, counts = join_tiles(cells, str(out), eps, l, delta, "flood", 2, {"r0"})
-    got_rows = connection_rows(found, eps, l, delta, "r1").collect()
+    files, counts = join_tiles(cells, str(out), eps, l, delta, "flood", 2, {"r0"}, "r1")
+    files = files.collect()
+    assert commit_task_files(str(out), "connections", files, CONNECTIONS_SCHEMA) == sum(f.rows for f in files)
+    # The tasks' files, as Spark's own Delta reader sees the commit.
+    got_rows = spark.read.format("delta").load(str(out / "connections")).collect()
     totals = counts.totals()
     assert totals["grid"] == len(pairs) and totals["connections"] == len(got_rows)
     assert totals["connectable"] <= totals["refined"] <= totals["passed"] <= len(pairs)

@@ -13,9 +13,10 @@ candidates meet the block-level pre-test in one compiled call per chunk
 pass are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from the block matrix and
 regions the pre-test kept.
 
-A task yields its connections only, as Arrow batches built column by column (the sequence ids by
-position, then one ``take``), which the job appends to the ``connections`` table as they come: no
-cached copy of 2.6 M rows between the join and the write. How many pairs each step kept goes back
+A task writes its connections itself, as one Parquet file of the ``connections`` table built column
+by column (the sequence ids by position, then one ``take``), and yields only that file's Delta
+fields; the driver commits every task's file in one append (:mod:`jobs.pipeline.task_files`). The
+rows never cross into the JVM, and no copy of 2.6 M rows sits between the join and the write. How many pairs each step kept goes back
 through :class:`TileCounts`, keyed by the task, so a retried task replaces its own counts.
 """
 from __future__ import annotations
@@ -27,10 +28,11 @@ import pyarrow as pa
 
 from wtsj_core import pair_transitions, score_and_time_scale
 
-from .grid_join import tile_candidates
+from jobs.results_folder.schemas import CONNECTIONS
 
-TILE_CONNECTIONS = ("seq_a string, ver_a int, seq_b string, ver_b int, a_start int, a_end int, b_start int, "
-                    "b_end int, score int, time_scale double, family int, representative boolean")
+from .grid_join import tile_candidates
+from .task_files import TASK_FILES, arrow_schema, write_task_file
+
 COUNTS = ("grid", "passed", "refined", "connectable", "connections")
 
 
@@ -89,7 +91,7 @@ class TileCounts:
 
 
 def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str, groups: int, runs,
-               only_new: bool = False, family_tolerance: int = 30):
+               run_id: str, only_new: bool = False, family_tolerance: int = 30):
     """Enumerate, pre-test and join every grid candidate pair, one task per tile.
 
     Parameters
@@ -107,6 +109,8 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
         (:func:`jobs.pipeline.tiles.tile_groups`).
     runs : collection of str
         Runs whose ``sequences`` rows count (the done runs and this one).
+    run_id : str
+        This run, recorded on every connection.
     only_new : bool
         Join only pairs with at least one new sequence (incremental runs).
     family_tolerance : int
@@ -116,8 +120,10 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
     Returns
     -------
     (pyspark.sql.DataFrame, TileCounts)
-        :data:`TILE_CONNECTIONS` rows, one per maximal l-connection (``seq_a < seq_b``), and the
-        counts, which fill in as an action runs the frame's tasks.
+        :data:`jobs.pipeline.task_files.TASK_FILES` rows: the data file of ``connections`` each
+        task with connections wrote (rows of the ``connections`` schema, one per maximal
+        l-connection, ``seq_a < seq_b``), for :func:`jobs.pipeline.task_files.commit_task_files`;
+        and the counts, which fill in as an action runs the frame's tasks.
     """
     from wtsj_core import join_trusted
     from wtsj_core.blockwise import BlockBank
@@ -125,9 +131,14 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
     from .prepared import worker_prepared
     from .tiles import tile_sequences
 
-    from jobs.runtime.storage import current_settings, is_object_store, use_settings
+    from jobs.runtime.storage import current_settings, delta_location, is_object_store, use_settings
+
+    from .tables import stats_columns
 
     runs = sorted(runs)
+    target = delta_location(out, "connections")[0]
+    constants = {"eps": float(eps), "l": int(l), "delta": float(delta), "run_id": str(run_id)}
+    statistics = stats_columns("connections")
     storage = current_settings() if is_object_store(out) else None  # the driver's, for the tasks' reads
     counts = TileCounts(cells_df.sparkSession.sparkContext)
 
@@ -159,16 +170,18 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
                     found_rows, stats = join_trusted(P, Q, sP, sQ, eps, l, method=method, blocks=blocks,
                                                      frames32=(P32, Q32))
                     found.add(x, y, stats.regions > 0, P, Q, found_rows, eps)
-            yield from found.batches(names, name_versions)
+            table = found.table(names, name_versions, constants)
+            if table is not None:
+                row = write_task_file(target, table, statistics, storage)
+                yield pa.RecordBatch.from_pylist([dict(zip(_FILE_COLUMNS, row))], schema=_FILE_SCHEMA)
         counts.add({"grid": grid_pairs, **found.counts()})
 
-    return tile_sequences(cells_df, groups).mapInArrow(join_tile, TILE_CONNECTIONS), counts
+    return tile_sequences(cells_df, groups).mapInArrow(join_tile, TASK_FILES), counts
 
 
-_ARROW_TYPES = {"string": pa.string(), "int": pa.int32(), "boolean": pa.bool_(), "double": pa.float64()}
-_ARROW_SCHEMA = pa.schema([(name, _ARROW_TYPES[kind])
-                           for name, kind in (c.split() for c in TILE_CONNECTIONS.split(", "))])
-_BATCH_ROWS = 1 << 16  # rows per Arrow batch handed to Spark
+CONNECTIONS_SCHEMA = arrow_schema(CONNECTIONS)
+_FILE_SCHEMA = arrow_schema(TASK_FILES)
+_FILE_COLUMNS = _FILE_SCHEMA.names
 
 
 class _TileConnections:
@@ -200,13 +213,15 @@ class _TileConnections:
         return {"passed": self.passed, "refined": self.refined, "connectable": len(self._pairs),
                 "connections": int(sum(n for _, _, n in self._pairs))}
 
-    def batches(self, names: np.ndarray, versions: np.ndarray) -> list[pa.RecordBatch]:
-        """The connections added so far as :data:`TILE_CONNECTIONS` Arrow batches.
+    def table(self, names: np.ndarray, versions: np.ndarray, constants: dict) -> pa.Table | None:
+        """The connections added so far as rows of the ``connections`` schema (None if there are none).
 
-        ``names`` and ``versions`` give each task position's sequence id and version.
+        ``names`` and ``versions`` give each task position's sequence id and version;
+        ``constants`` the parameter set and run recorded on every row (``eps``, ``l``,
+        ``delta``, ``run_id``).
         """
         if not self._pairs:
-            return []
+            return None
         pairs = np.array(self._pairs, dtype=np.int64)
         a, b = np.repeat(pairs[:, 0], pairs[:, 2]), np.repeat(pairs[:, 1], pairs[:, 2])
         rows, extra = np.concatenate(self._rows), np.concatenate(self._extra)
@@ -216,29 +231,8 @@ class _TileConnections:
                    pa.array(versions[b]), *(pa.array(rows[:, c]) for c in range(4)), pa.array(extra[:, 0]),
                    pa.array(np.concatenate(self._scales)), pa.array(extra[:, 1]),
                    pa.array(extra[:, 2].astype(bool))]
-        batch = pa.RecordBatch.from_arrays(columns, schema=_ARROW_SCHEMA)
-        return [batch.slice(k, _BATCH_ROWS) for k in range(0, len(a), _BATCH_ROWS)]
+        n = len(a)
+        columns += [pa.repeat(pa.scalar(constants[name], CONNECTIONS_SCHEMA.field(name).type), n)
+                    for name in ("eps", "l", "delta", "run_id")]
+        return pa.Table.from_arrays(columns, schema=CONNECTIONS_SCHEMA)
 
-
-def connection_rows(tile_connections_df, eps: float, l: int, delta: float, run_id: str):
-    """The ``connections`` rows of :func:`join_tiles`' frame: its columns and the parameter set.
-
-    Parameters
-    ----------
-    tile_connections_df : pyspark.sql.DataFrame
-        :data:`TILE_CONNECTIONS` rows from :func:`join_tiles`.
-    eps, l, delta : float, int, float
-        The parameter set, recorded on every row.
-    run_id : str
-        Recorded on every row.
-
-    Returns
-    -------
-    pyspark.sql.DataFrame
-        Rows of the ``connections`` schema.
-    """
-    from pyspark.sql import functions as F
-
-    return tile_connections_df.select(
-        "*", F.lit(float(eps)).alias("eps"), F.lit(int(l)).alias("l"), F.lit(float(delta)).alias("delta"),
-        F.lit(run_id).alias("run_id"))

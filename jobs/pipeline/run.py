@@ -544,7 +544,8 @@ def _join_step(run: _Run, library: _Library, cells, partitions: int) -> None:
     # Per tile: the grid candidates, the block-level pre-test, the block-wise join of the
     # survivors; the connections stream from the tasks into one append, and the counts come back
     # through the tasks' accumulator.
-    from .join_pairs import connection_rows, join_tiles
+    from .join_pairs import CONNECTIONS_SCHEMA, join_tiles
+    from .task_files import commit_task_files
     from .tiles import tile_groups, tiles_for_share
 
     j = run.config.join
@@ -554,14 +555,19 @@ def _join_step(run: _Run, library: _Library, cells, partitions: int) -> None:
         share = run.summary.pairs_considered / max(1, n * (n - 1) // 2)
         tiles = tiles_for_share(partitions, share, run.spark.sparkContext.defaultParallelism)
         groups = tile_groups(tiles, n)
-        found, counts = join_tiles(cells, run.out, j.eps, j.l, j.delta, j.method, groups, library.valid_runs,
-                                   only_new=incremental,
+        files, counts = join_tiles(cells, run.out, j.eps, j.l, j.delta, j.method, groups, library.valid_runs,
+                                   run.run_id, only_new=incremental,
                                    family_tolerance=family_tolerance(run.config.ingest.frame_rate))
-        written = run.append(connection_rows(found, j.eps, j.l, j.delta, run.run_id), "connections")
+        # The tasks write the connections' data files; one commit makes them the run's append.
+        run.passed("before-append:connections")
+        files = [tuple(row) for row in files.collect()]
         totals = counts.totals()
-        if written >= 0 and written != totals["connections"]:
+        in_files = sum(row[-1] for row in files)
+        if in_files != totals["connections"]:
             raise RuntimeError(f"the join's tasks counted {totals['connections']} connections, "
-                               f"the connections commit {written}")
+                               f"their files hold {in_files}")
+        commit_task_files(run.out, "connections", files, CONNECTIONS_SCHEMA, tables.CREATE_PROPERTIES["connections"])
+        run.passed("after-append:connections")
         s = run.summary
         s.pairs_after_grid, s.pairs_after_filter = totals["grid"], totals["passed"]
         s.pairs_refined, s.connectable_pairs, s.connections = (totals["refined"], totals["connectable"],

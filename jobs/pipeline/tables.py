@@ -14,6 +14,18 @@ TABLES = ("sequences", "blocks", "connections", "joined", "runs")
 CREATE_PROPERTIES = {"connections": {"delta.dataSkippingStatsColumns": "eps,l,delta,run_id"}}
 
 
+def stats_columns(name: str) -> list[str] | None:
+    """The columns whose file statistics table ``name`` keeps, from its :data:`CREATE_PROPERTIES`.
+
+    Returns
+    -------
+    list of str or None
+        None when the table keeps Delta's default statistics.
+    """
+    listed = CREATE_PROPERTIES.get(name, {}).get("delta.dataSkippingStatsColumns")
+    return None if listed is None else listed.split(",")
+
+
 def table_path(out: str | Path, name: str) -> str:
     """Return the folder of table ``name`` under the results folder ``out``."""
     if name not in TABLES:
