@@ -317,3 +317,42 @@ def test_neighbour_cell_pairs_are_unordered_and_complete():
     brute = {(min(a, b), max(a, b)) for a in cells for b in cells
              if max(abs(x - y) for x, y in zip(a, b)) <= 1}
     assert set(pairs) == brute
+
+
+def test_cells_read_in_the_tasks_equal_the_definition_and_the_spark_read(spark, tmp_path, walk_refs):
+    # A blocks table with rows that must not count: other versions, another delta, a run that
+    # does not count. The tasks' delta-rs read keeps exactly the current blocks of the runs given.
+    from jobs.pipeline.grid_join import sequence_cells, stored_sequence_cells
+    from jobs.pipeline.tables import append, spark_table
+
+    from .naive import naive_projections
+
+    rng = np.random.default_rng(21)
+    current = {f"s{k}": 1 + k % 2 for k in range(5)}
+    rows = []
+    for seq_id, refs in walk_refs.items():
+        version = current[seq_id]
+        shuffled = refs[rng.permutation(len(refs))]
+        for k, ref in enumerate(refs):
+            rows.append((seq_id, version, DELTA, k, 2 * k, 2 * k + 1, 2 * k, ref.tolist(), "r0"))
+            rows.append((seq_id, 3 - version, DELTA, k, 0, 1, 0, shuffled[k].tolist(), "r0"))  # an old version
+            rows.append((seq_id, version, 0.2, k, 0, 1, 0, shuffled[k].tolist(), "r0"))  # another delta
+            rows.append((seq_id, version, DELTA, k, 0, 1, 0, (1 - ref).tolist(), "dead"))  # a run that does not count
+    out = tmp_path / "out"
+    append(spark.createDataFrame(pd.DataFrame(rows, columns=column_names(BLOCKS)), BLOCKS), str(out), "blocks")
+    projection = fit_block_projection(spark.createDataFrame(blocks_frame(walk_refs), BLOCKS), 3)
+    side = cell_side(EPS, DELTA)
+
+    got = {r.seq_id: (r.version, list(r.cells))
+           for r in stored_sequence_cells(spark, out, current, {"r0", "live"}, EPS, DELTA, projection).collect()}
+    expected = {s: (current[s], sorted({",".join(str(int(np.floor(c / side))) for c in coords)
+                                        for coords in naive_projections(refs, projection)}))
+                for s, refs in walk_refs.items()}
+    assert got == expected and sum(len(cells) for _, cells in got.values()) > 2 * len(got)
+    blocks = spark_table(spark, out, "blocks", BLOCKS)
+    blocks = blocks.where((blocks.delta == DELTA) & (blocks.run_id == "r0")).join(
+        spark.createDataFrame(list(current.items()), "seq_id string, version int"), ["seq_id", "version"])
+    spark_cells = {r.seq_id: (r.version, list(r.cells)) for r in sequence_cells(blocks, EPS, DELTA, projection).collect()}
+    assert spark_cells == got
+    # A sequence without blocks of the delta gets no row; nothing is asked, nothing is read.
+    assert stored_sequence_cells(spark, out, {"s0": 1, "s9": 1}, {"r0"}, EPS, DELTA, projection).count() == 1

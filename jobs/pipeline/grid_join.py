@@ -19,6 +19,7 @@ from collections.abc import Iterator
 import numba
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 from wtsj_core.grid import PROJECTION_SAMPLE, cell_keys, cell_side, fit_projection, neighbour_cell_pairs
 
@@ -27,6 +28,7 @@ from .tiles import tile_groups, tile_sequences, tile_sides
 
 CANDIDATES = "seq_a string, seq_b string"
 SEQUENCE_CELLS = "seq_id string, version int, cells array<string>"
+_CELLS_SCHEMA = pa.schema([("seq_id", pa.string()), ("version", pa.int32()), ("cells", pa.list_(pa.string()))])
 # Candidate pairs per chunk a tile task enumerates (and then tests) at once.
 CHUNK_PAIRS = 1 << 18
 
@@ -97,6 +99,80 @@ def sequence_cells(blocks_df, eps: float, delta: float, projection: np.ndarray):
 
     cells = blocks_df.select("seq_id", "version", "ref").mapInPandas(with_cells, "seq_id string, version int, cell string")
     return cells.groupBy("seq_id", "version").agg(F.sort_array(F.collect_set("cell")).alias("cells"))
+
+
+def stored_sequence_cells(spark, out, versions: dict, runs, eps: float, delta: float, projection: np.ndarray):
+    """:func:`sequence_cells` of the current blocks stored in ``out/blocks``, read in the tasks.
+
+    A Spark read of the Delta table costs a run seconds of planning before its first row (the
+    table's snapshot, file skipping, a semi-join with the current versions). Here each task
+    takes a share of the current sequences and reads their blocks itself through delta-rs, as
+    the join's tasks read features; one task computes all cells of a sequence, so no shuffle
+    groups them.
+
+    Parameters
+    ----------
+    spark : pyspark.sql.SparkSession
+    out : str or Path
+        Results folder.
+    versions : dict
+        ``seq_id -> version`` of every current sequence.
+    runs : collection of str
+        Runs whose ``blocks`` rows count (the done runs and this one).
+    eps, delta : float
+        Join parameters (cell side ``eps + 2 delta``; the blocks of this ``delta``).
+    projection : numpy.ndarray
+        ``(k, d)`` orthonormal rows.
+
+    Returns
+    -------
+    pyspark.sql.DataFrame
+        :data:`SEQUENCE_CELLS`, one row per current sequence with blocks, equal to
+        :func:`sequence_cells` of the same blocks.
+    """
+    from jobs.runtime.storage import current_settings, is_object_store, use_settings
+
+    storage = current_settings() if is_object_store(out) else None
+    out, side, runs = str(out), cell_side(eps, delta), sorted(runs)
+    keys = local_frame(spark, sorted(versions.items()), "seq_id string, version int")
+
+    def cells_of(batches: Iterator) -> Iterator:
+        if storage is not None:
+            use_settings(storage)
+        wanted = {}
+        for batch in batches:
+            wanted.update(zip(batch.column("seq_id").to_pylist(), batch.column("version").to_pylist()))
+        if wanted:
+            yield _stored_cells(out, wanted, runs, delta, projection, side)
+
+    parts = max(1, min(len(versions), spark.sparkContext.defaultParallelism))
+    return keys.repartition(parts).mapInArrow(cells_of, SEQUENCE_CELLS)
+
+
+def _stored_cells(out: str, wanted: dict, runs: list, delta: float, projection: np.ndarray, side: float):
+    # The SEQUENCE_CELLS batch of the sequences ``wanted`` (seq_id -> version), from their blocks.
+    from jobs.results import read_arrow
+
+    table = read_arrow(out, "blocks", columns=["seq_id", "version", "ref"], filters=[
+        ("delta", "=", float(delta)), ("run_id", "in", runs), ("seq_id", "in", sorted(wanted))])
+    ids = np.asarray(table.column("seq_id").to_pylist(), dtype=object)
+    version = table.column("version").to_numpy()
+    keep = np.fromiter((wanted.get(s) == v for s, v in zip(ids, version)), dtype=bool, count=len(ids))
+    if not keep.any():
+        return pa.RecordBatch.from_pylist([], schema=_CELLS_SCHEMA)
+    refs = table.column("ref").combine_chunks()
+    lengths = refs.value_lengths().to_numpy(zero_copy_only=False)
+    if len(lengths) and (lengths != lengths[0]).any():
+        raise ValueError(f"{out}/blocks: references of {sorted(set(lengths.tolist()))} dimensions in one delta")
+    flat = refs.flatten().to_numpy(zero_copy_only=False).reshape(len(lengths), -1)
+    names = [cell_name(k) for k in cell_keys(flat[keep], projection, side)]
+    cells = (pd.DataFrame({"seq_id": ids[keep], "version": version[keep], "cell": names})
+             .drop_duplicates().sort_values(["seq_id", "version", "cell"], kind="stable"))
+    grouped = cells.groupby(["seq_id", "version"], sort=True).cell.agg(list)
+    return pa.RecordBatch.from_arrays(
+        [pa.array(grouped.index.get_level_values(0), pa.string()),
+         pa.array(grouped.index.get_level_values(1), pa.int32()),
+         pa.array(grouped.to_list(), pa.list_(pa.string()))], schema=_CELLS_SCHEMA)
 
 
 def cell_name(cell) -> str:

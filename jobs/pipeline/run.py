@@ -457,17 +457,13 @@ def _current_rows(run: _Run, df, library: _Library):
 
 
 def _summarize_step(run: _Run, library: _Library):
-    # Blocks of every current ok version, computed once per version and delta.
+    # Blocks of every current ok version, computed once per version and delta. Returns them as a
+    # DataFrame when this run made them all, else None: the current blocks are the table's.
     from pyspark.sql import functions as F
 
     from .summarize import blocks_of_ingested, summarize_sequences
 
     delta = run.config.join.delta
-
-    def current_blocks():
-        blocks = tables.spark_table(run.spark, run.out, "blocks", BLOCKS).where(F.col("delta") == delta)
-        return _current_rows(run, blocks, library)
-
     stored = tables.read_metadata(run.out, "blocks", ["seq_id", "version", "run_id"],
                                   filters=[("delta", "=", delta), ("block_idx", "=", 0)])
     have = {s for s, v, r in zip(stored.seq_id, stored.version, stored.run_id)
@@ -490,13 +486,22 @@ def _summarize_step(run: _Run, library: _Library):
             if set(library.versions) <= set(made):
                 # Every current block is one this run made: the grid reads them from the checkpoint.
                 return blocks_of_ingested(library.ingested, delta, run.run_id, made)
-    return current_blocks()
+    return None
+
+
+def _current_blocks(run: _Run, library: _Library):
+    # Every current block of the run's delta, as a Spark read of the table.
+    from pyspark.sql import functions as F
+
+    blocks = tables.spark_table(run.spark, run.out, "blocks", BLOCKS).where(F.col("delta") == run.config.join.delta)
+    return _current_rows(run, blocks, library)
 
 
 def _grid_step(run: _Run, library: _Library, blocks):
     # Grid cells of each sequence's block references, one row per sequence, kept in the
-    # executors: the join stage's tiles enumerate the candidate pairs from them.
-    from .grid_join import fit_block_projection, sequence_cells, with_new_flags
+    # executors: the join stage's tiles enumerate the candidate pairs from them. ``blocks`` is
+    # None when the current blocks are the table's (see _summarize_step).
+    from .grid_join import fit_block_projection, sequence_cells, stored_sequence_cells, with_new_flags
 
     j = run.config.join
     with run.stage("grid") as stage:
@@ -506,9 +511,14 @@ def _grid_step(run: _Run, library: _Library, blocks):
         if projection is not None:
             run.log("  grid: the projection of the latest finished run, reused")
         else:
-            projection = fit_block_projection(blocks, run.config.grid.dims, run.config.grid.seed,
+            projection = fit_block_projection(_current_blocks(run, library) if blocks is None else blocks,
+                                              run.config.grid.dims, run.config.grid.seed,
                                               expected_rows=total_frames // 8)
-        cells = sequence_cells(blocks, j.eps, j.delta, projection)
+        if blocks is None:
+            cells = stored_sequence_cells(run.spark, run.out, library.versions, library.valid_runs, j.eps, j.delta,
+                                          projection)
+        else:
+            cells = sequence_cells(blocks, j.eps, j.delta, projection)
         if incremental:
             cells = with_new_flags(cells, library.new_ids)
         cells = run.cache.persist(cells)
