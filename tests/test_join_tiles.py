@@ -4,6 +4,9 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+import pyarrow.parquet as pq
+
+from pyspark.sql import Row
 
 from jobs.pipeline.grid_join import SEQUENCE_CELLS
 from jobs.pipeline.join_pairs import join_tiles
@@ -40,9 +43,16 @@ def test_each_join_task_gets_exactly_one_tile(spark, tmp_path):
     pairs = list(itertools.combinations(sorted(features), 2))
     g = tile_groups(4)
     cells = spark.createDataFrame([(s, 1, ["0,0"]) for s in features], SEQUENCE_CELLS)
-    found, counts = join_tiles(cells, str(out), 0.25, 20, 0.1, "flood", g, {"r0"})
+    found, counts = join_tiles(cells, str(out), 0.25, 20, 0.1, "flood", g, {"r0"}, "r1")
     group = {r.seq_id: r.grp for r in cells.select("seq_id", F.pmod(F.hash("seq_id"), F.lit(g)).alias("grp")).collect()}
-    rows = found.select(F.spark_partition_id().alias("task"), "seq_a", "seq_b").collect()
+    # Each task's connections are in the file it wrote (not committed here: read as plain Parquet).
+    written = found.select(F.spark_partition_id().alias("task"), "path", "rows").collect()
+    rows = []
+    for file in written:
+        table = pq.read_table(out / "connections" / file.path, columns=["seq_a", "seq_b", "run_id"])
+        assert table.num_rows == file.rows and set(table.column("run_id").to_pylist()) == {"r1"}
+        rows += [Row(task=file.task, seq_a=a, seq_b=b)
+                 for a, b in zip(table.column("seq_a").to_pylist(), table.column("seq_b").to_pylist())]
     assert found.rdd.getNumPartitions() == g * g
     assert sorted({(r.seq_a, r.seq_b) for r in rows}) == pairs
     assert all(r.task == group[r.seq_a] * g + group[r.seq_b] for r in rows)
@@ -52,6 +62,6 @@ def test_each_join_task_gets_exactly_one_tile(spark, tmp_path):
     expected = {t: {"grid": n, "passed": n, "refined": n, "connectable": n, "connections": tile_rows[t]}
                 for t, n in tile_pairs.items()}
     assert counts.per_task() == expected
-    assert found.count() == len(rows) and counts.per_task() == expected
+    assert found.count() == len(written) and counts.per_task() == expected  # the tasks ran again
     assert counts.totals() == {"grid": len(pairs), "passed": len(pairs), "refined": len(pairs),
                                "connectable": len(pairs), "connections": len(rows)}

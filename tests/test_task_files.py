@@ -98,3 +98,17 @@ def test_commits_read_the_same_through_spark_and_delta_rs_across_a_checkpoint(sp
     kept = sorted((r for r in expected if not 3 * 10**12 <= r["big"] < 4 * 10**12), key=key)
     assert sorted((r.asDict() for r in spark.read.format("delta").load(location).collect()), key=key) == kept
     assert sorted(DeltaTable(location).to_pyarrow_table(engine="datafusion").to_pylist(), key=key) == kept
+
+
+def test_no_files_create_a_missing_table_empty_and_leave_an_existing_one_alone(spark, tmp_path):
+    from deltalake import DeltaTable
+
+    from jobs.results import has_table
+
+    out, schema = tmp_path / "out", arrow_schema(SCHEMA)
+    assert not has_table(out, "connections")
+    assert commit_task_files(str(out), "connections", [], schema) == 0
+    assert has_table(out, "connections") and DeltaTable(str(out / "connections")).version() == 0
+    assert spark.read.format("delta").load(str(out / "connections")).count() == 0
+    assert commit_task_files(str(out), "connections", [], schema) == 0
+    assert DeltaTable(str(out / "connections")).version() == 0  # no second, empty commit

@@ -140,8 +140,9 @@ def commit_task_files(out, name: str, files, schema: pa.Schema, properties: dict
     Returns
     -------
     int
-        Rows committed: the sum of the files' rows. No commit when there are no files (Delta
-        records none for an empty append either), and 0.
+        Rows committed: the sum of the files' rows. Without files, an existing table gets no
+        commit (as Spark's empty append makes none) and a missing one is created empty, so
+        readers find the table either way.
 
     Notes
     -----
@@ -156,14 +157,15 @@ def commit_task_files(out, name: str, files, schema: pa.Schema, properties: dict
     from jobs.runtime.storage import delta_location
 
     files = list(files)
-    if not files:
+    exists = has_table(out, name)
+    if not files and exists:
         return 0
     uri, options = delta_location(out, name)
     actions = [AddAction(str(path), int(size), {}, int(modified), True, stats)
                for path, size, modified, stats, _ in files]
     hooks = PostCommitHookProperties(create_checkpoint=False, cleanup_expired_logs=False)
     schema = Schema.from_arrow(schema)
-    if has_table(out, name):
+    if exists:
         table = DeltaTable(uri, storage_options=options)
         table.create_write_transaction(actions, "append", schema, post_commithook_properties=hooks)
     else:
