@@ -147,13 +147,14 @@ def build_report(out, dest, *, eps=None, l=None, delta=None, pairs=(), featured:
         lap("library")
         _write_pages(work, catalog)
         os.chmod(work, 0o755)
+        # Counted before the move: once in place, another writer may replace the folder at any time.
+        sizes = [p.stat().st_size for p in work.rglob("*") if p.is_file()]
         move_into_place(work, dest)
     except BaseException:
         shutil.rmtree(work, ignore_errors=True)
         raise
-    files = [p for p in dest.rglob("*") if p.is_file()]
     return ReportSummary(dest, catalog.n_sequences, len(summary["a"]), len(catalog.connections["a"]),
-                         tuple(written), sum(written.values()), problems, len(files), sum(p.stat().st_size for p in files),
+                         tuple(written), sum(written.values()), problems, len(sizes), sum(sizes),
                          time.perf_counter() - started, stages | {"pages": time.perf_counter() - clock[0]})
 
 
