@@ -277,6 +277,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path, help="write the figures here")
     args = parser.parse_args(argv)
 
+    from jobs.cli.all_pairs import quick_jit
     from jobs.runtime.config import load_config
     from jobs.runtime.session import build_session
 
@@ -304,7 +305,7 @@ def main(argv=None) -> int:
         print(f"join: eps {j.eps}, l {j.l}, delta {j.delta}, method {j.method}, grid dims {config.grid.dims}, "
               f"{config.ingest.frame_rate:g} fps")
         start = time.perf_counter()
-        spark = build_session(f"local[{cores}]", conf=config.spark.conf)
+        spark = build_session(f"local[{cores}]", conf=config.spark.conf, quick_jit=quick_jit(config))
         print(f"spark {spark.version} local[{cores}]; session start {time.perf_counter() - start:.1f} s")
         try:
             first = run_job(spark, config, "first run", args.partitions)

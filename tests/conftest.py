@@ -145,7 +145,7 @@ def spark():
     from jobs.runtime.session import build_session
 
     session = build_session(
-        "local[2]", app_name="wtsj-tests", quick_jit=True,  # small runs, as spark.jit = "auto" would choose
+        "local[2]", app_name="wtsj-tests", quick_jit=True,  # as the default spark.jit = "quick" chooses
         conf={**load_config().spark.conf, "spark.sql.shuffle.partitions": 4, "spark.default.parallelism": 2,
               "spark.driver.memory": "3g"},
     )

@@ -82,14 +82,15 @@ def test_made_archive_is_mapped_by_later_sessions_and_a_broken_one_is_ignored(tm
     assert "cds" not in ignored.stderr.lower() and "shared archive" not in ignored.stderr.lower()
 
 
-def test_a_small_run_compiles_with_c1_only_and_a_large_or_unknown_one_with_c2(tmp_path):
+def test_auto_compiles_a_small_run_with_c1_only_and_a_large_or_unknown_one_with_c2(tmp_path):
     from jobs.cli.all_pairs import QUICK_RUN_PAIRS, quick_jit
     from jobs.pipeline.run import planned_pairs
 
     from .mocap_helpers import SAMPLE
     from .spark_helpers import job_config
 
-    config = job_config(SAMPLE, tmp_path / "out")
+    given = job_config(SAMPLE, tmp_path / "out")
+    config = replace(given, spark=replace(given.spark, jit="auto"))
     assert planned_pairs(config) == 3  # 3 new trials, no results yet
     assert quick_jit(config) and 3 <= QUICK_RUN_PAIRS
     assert quick_jit(replace(config, spark=replace(config.spark, jit="quick")))

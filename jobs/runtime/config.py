@@ -106,7 +106,7 @@ class SparkConfig:
     partitions: int
     conf: dict
     ui: str = "auto"  # Spark UI and progress bar: "auto" (when stderr is a terminal), "on" or "off"
-    jit: str = "auto"  # the driver JVM's compilers: "quick" (C1), "full" (C1 and C2), "auto" (by run size)
+    jit: str = "quick"  # the driver JVM's compilers: "quick" (C1), "full" (C1 and C2), "auto" (by run size)
 
 
 @dataclass(frozen=True)
@@ -152,7 +152,7 @@ _SCHEMA = {
     "storage": {"endpoint": (str,), "region": (str,), "path_style": (bool,)},
 }
 # Keys a config file may leave out, and their values then (older files predate them).
-_OPTIONAL = {"min_seconds": None, "frame_rate": 120.0, "up": "auto", "joints": {}, "ui": "auto", "jit": "auto",
+_OPTIONAL = {"min_seconds": None, "frame_rate": 120.0, "up": "auto", "joints": {}, "ui": "auto", "jit": "quick",
              "blend_seconds": 0.25, "endpoint": "", "region": "", "path_style": False}
 _MAX_GRID_DIMS = 6
 
