@@ -51,10 +51,13 @@ def test_file_stats_equal_plain_python_over_the_values(columns):
     assert got == _expected_stats(values, len(names), ["name", "n", "x"])
 
 
-def test_file_stats_cover_only_the_named_columns():
-    table = pa.table({"a": [3, 1, 2], "b": ["q", "p", None]})
+def test_file_stats_cover_only_the_named_columns_and_count_only_nulls_of_booleans():
+    table = pa.table({"a": [3, 1, 2], "b": ["q", "p", None], "c": [True, None, False]})
     assert json.loads(file_stats(table, ["b"])) == {"numRecords": 3, "minValues": {"b": "p"},
                                                     "maxValues": {"b": "q"}, "nullCount": {"b": 1}}
+    assert json.loads(file_stats(table, None)) == {"numRecords": 3, "minValues": {"a": 1, "b": "p"},
+                                                   "maxValues": {"a": 3, "b": "q"},
+                                                   "nullCount": {"a": 0, "b": 1, "c": 1}}
 
 
 def _rows(run: int, count: int) -> pa.Table:

@@ -13,11 +13,12 @@ candidates meet the block-level pre-test in one compiled call per chunk
 pass are joined by the unchecked engine :func:`wtsj_core.join_trusted`, from the block matrix and
 regions the pre-test kept.
 
-A task writes its connections itself, as one Parquet file of the ``connections`` table built column
-by column (the sequence ids by position, then one ``take``), and yields only that file's Delta
-fields; the driver commits every task's file in one append (:mod:`jobs.pipeline.task_files`). The
-rows never cross into the JVM, and no copy of 2.6 M rows sits between the join and the write. How many pairs each step kept goes back
-through :class:`TileCounts`, keyed by the task, so a retried task replaces its own counts.
+A task writes its connections itself, as one Parquet file of the ``connections`` table built
+column by column (the sequence ids by position, then one ``take``), and yields only that file's
+Delta fields; the driver commits every task's file in one append
+(:mod:`jobs.pipeline.task_files`). The rows never cross into the JVM, and no copy of 2.6 M rows
+sits between the join and the write. How many pairs each step kept goes back through
+:class:`TileCounts`, keyed by the task, so a retried task replaces its own counts.
 """
 from __future__ import annotations
 

@@ -552,8 +552,8 @@ def _stored_projection(run: _Run, library: _Library):
 
 def _join_step(run: _Run, library: _Library, cells, partitions: int) -> None:
     # Per tile: the grid candidates, the block-level pre-test, the block-wise join of the
-    # survivors; the connections stream from the tasks into one append, and the counts come back
-    # through the tasks' accumulator.
+    # survivors; the tasks write the connections' files, which one commit appends, and the counts
+    # come back through the tasks' accumulator.
     from .join_pairs import CONNECTIONS_SCHEMA, join_tiles
     from .task_files import commit_task_files
     from .tiles import tile_groups, tiles_for_share

@@ -50,23 +50,24 @@ def file_stats(table: pa.Table, columns) -> str:
     ----------
     table : pyarrow.Table
         The file's rows.
-    columns : sequence of str
-        Columns to keep statistics of (the table's ``delta.dataSkippingStatsColumns``).
+    columns : sequence of str or None
+        Columns to keep statistics of (the table's ``delta.dataSkippingStatsColumns``); None for
+        Delta's default, the first 32.
 
     Returns
     -------
     str
-        ``{"numRecords", "minValues", "maxValues", "nullCount"}``. A column whose values are all
-        null, hold a NaN or an infinity, or (strings) are longer than Delta's 32-character prefix
-        has a null count only: readers then never skip the file by that column.
+        ``{"numRecords", "minValues", "maxValues", "nullCount"}``. A boolean column, or one whose
+        values are all null, hold a NaN or an infinity, or (strings) are longer than Delta's
+        32-character prefix, has a null count only: readers then never skip the file by it.
     """
     import pyarrow.compute as pc
 
     low, high, nulls = {}, {}, {}
-    for name in columns:
+    for name in table.column_names[:32] if columns is None else columns:
         column = table.column(name)
         nulls[name] = column.null_count
-        if column.null_count == len(column):
+        if column.null_count == len(column) or pa.types.is_boolean(column.type):
             continue
         if pa.types.is_floating(column.type) and not pc.all(pc.is_finite(column.drop_null())).as_py():
             continue
@@ -89,7 +90,7 @@ def write_task_file(location: str, table: pa.Table, stats_columns, storage=None)
         :func:`jobs.runtime.storage.delta_location` gives it).
     table : pyarrow.Table
         Rows in the table's schema.
-    stats_columns : sequence of str
+    stats_columns : sequence of str or None
         Columns the file's statistics cover (:func:`file_stats`).
     storage : jobs.runtime.s3.S3Settings, optional
         Where the S3 API answers, for a folder on S3.
