@@ -29,7 +29,7 @@ def test_overrides_win_and_none_keeps_the_file_value():
         (('method = "flood"', 'method = "dfs"'), "join.method must be"),
         (("dims = 2", "dims = 9"), "grid.dims must be"),
         (("partitions = 0", "partitions = -2"), "spark.partitions must be"),
-        (('jit = "auto"', 'jit = "c2"'), 'spark.jit must be "auto", "quick" or "full"'),
+        (('jit = "quick"', 'jit = "c2"'), 'spark.jit must be "auto", "quick" or "full"'),
         (("[join]", "[join]\ncolour = 3"), "unknown key join.colour"),
         (("[grid]", "[gird]"), "unknown section"),
         (("eps = 0.25 ", "# eps = 0.25 "), "missing keys: join.eps"),
