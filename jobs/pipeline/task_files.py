@@ -109,9 +109,9 @@ def write_task_file(location: str, table: pa.Table, stats_columns, storage=None)
     data = sink.getvalue()
     if location.startswith("s3://"):
         from jobs.runtime import s3
+        from jobs.runtime.storage import bucket_and_key
 
-        bucket, _, prefix = location[len("s3://"):].partition("/")
-        s3.put(storage, bucket, f"{prefix}/{name}", data.to_pybytes())
+        s3.put(storage, *bucket_and_key(location, name), data.to_pybytes())
         modified = int(time.time() * 1000)
     else:
         os.makedirs(location, exist_ok=True)
