@@ -88,9 +88,9 @@ def naive_summarize(P, delta):
     m = len(P)
 
     def d(a, b):  # 1-based frame indices; squared distance by the definition
-        return sum((float(x) - float(y)) ** 2 for x, y in zip(P[a - 1], P[b - 1]))
+        return naive_squared_distance(P, P, a - 1, b - 1)
 
-    d2 = float(delta) ** 2
+    d2 = float(delta) * float(delta)
     blocks = []
     i = 1
     while i <= m:
@@ -220,7 +220,7 @@ def naive_best_path_cost(P, Q, connection, eps):
     M = naive_matching_matrix(P, Q, eps)
 
     def dist(i, j):
-        return float(np.sqrt(sum((float(a) - float(b)) ** 2 for a, b in zip(P[i], Q[j]))))
+        return naive_frame_distance(P, Q, i, j)
 
     best = float("inf")
 

@@ -20,7 +20,9 @@ from wtsj_core.blockwise import block_matching_matrix, blocks_may_connect
 from wtsj_core.grid import cell_keys, fit_projection
 from wtsj_core.summary import Summary
 
-from .naive import naive_block_pairs_to_keep, naive_close_pairs, naive_l_eps_join
+from .naive import (
+    naive_block_pairs_to_keep, naive_close_pairs, naive_l_eps_join, naive_squared_distance,
+)
 
 
 def singleton_blocks(P, delta) -> Summary:
@@ -151,14 +153,10 @@ def smallest_radius(d2: float) -> float:
     """The smallest float r with r * r >= d2 (the computed test ``d2 <= r * r`` just passes)."""
     r = float(np.sqrt(d2))
     while r * r < d2:
-        r = np.nextafter(r, np.inf)
-    while r > 0 and np.nextafter(r, 0.0) ** 2 >= d2:
-        r = np.nextafter(r, 0.0)
+        r = float(np.nextafter(r, np.inf))
+    while r > 0 and (lower := float(np.nextafter(r, 0.0))) * lower >= d2:
+        r = lower
     return r
-
-
-def squared(x, y) -> float:
-    return float(sum((float(a) - float(b)) ** 2 for a, b in zip(x, y)))
 
 
 @st.composite
@@ -185,9 +183,11 @@ def frames_on_a_line(draw):
     order = rng.permutation(n)  # partners in another block order
     Q = [Q[2 * k + h] for k in order for h in (0, 1)]
     P, Q = np.array(P), np.array(Q)
-    delta_p = smallest_radius(max(squared(P[2 * k], P[2 * k + 1]) for k in range(n)))
-    delta_q = smallest_radius(max(squared(Q[2 * k], Q[2 * k + 1]) for k in range(n)))
-    eps = smallest_radius(max(squared(P[2 * k + 1], Q[2 * j]) for k, j in enumerate(np.argsort(order))))
+    delta_p = smallest_radius(max(naive_squared_distance(P, P, 2 * k, 2 * k + 1) for k in range(n)))
+    delta_q = smallest_radius(max(naive_squared_distance(Q, Q, 2 * k, 2 * k + 1) for k in range(n)))
+    eps = smallest_radius(max(
+        naive_squared_distance(P, Q, 2 * k + 1, 2 * j) for k, j in enumerate(np.argsort(order))
+    ))
     return P, Q, eps, delta_p, delta_q
 
 
