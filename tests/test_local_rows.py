@@ -5,7 +5,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from jobs.pipeline.local_rows import local_frame, rows_with_keys
+from jobs.pipeline.local_rows import local_arrow, local_frame, rows_with_keys
 from jobs.results_folder.schemas import JOINED, RUNS, SEQUENCES
 
 texts = st.one_of(st.none(), st.text(max_size=8))
@@ -40,6 +40,47 @@ def test_run_log_rows_equal_the_list_path(spark, rows):
 @given(rows=st.lists(joined_rows, max_size=4))
 def test_joined_marks_equal_the_list_path(spark, rows):
     _same(spark, rows, JOINED)
+
+
+def _read_both(spark, folder):
+    # (Spark rows, delta-rs rows) of a table, each in a canonical order.
+    from deltalake import DeltaTable
+
+    spark_rows = sorted(map(repr, spark.read.format("delta").load(folder).collect()))
+    rs_rows = sorted(map(repr, DeltaTable(folder).to_pyarrow_table(engine="datafusion").to_pylist()))
+    return spark_rows, rs_rows
+
+
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(first=st.lists(run_rows, min_size=1, max_size=3), second=st.lists(run_rows, max_size=5))
+def test_run_log_rows_appended_by_the_driver_read_as_spark_appended_ones(spark, tmp_path_factory, first, second):
+    from jobs.pipeline import tables
+
+    # The same rows, appended once by Spark's Delta writer and once by the driver through delta-rs,
+    # each on top of a Spark append, read the same through Spark and through delta-rs; the
+    # delta-rs commit leaves the table's schema as Spark made it.
+    by_spark, by_driver = tmp_path_factory.mktemp("spark"), tmp_path_factory.mktemp("driver")
+    for out in (by_spark, by_driver):
+        tables.append(spark.createDataFrame(first, RUNS), str(out), "runs")
+    made = spark.read.format("delta").load(str(by_driver / "runs")).schema
+    tables.append(spark.createDataFrame(second, RUNS), str(by_spark), "runs")
+    assert tables.append_rows(local_arrow(second, RUNS), str(by_driver), "runs") == len(second)
+    assert spark.read.format("delta").load(str(by_driver / "runs")).schema == made
+    assert _read_both(spark, str(by_driver / "runs")) == _read_both(spark, str(by_spark / "runs"))
+
+
+def test_driver_rows_create_a_missing_table_that_spark_then_appends_to(spark, tmp_path):
+    from jobs.pipeline import tables
+
+    rows = [("s", 1, 0.25, 60, 0.1, "r1"), (None, None, None, None, None, None)]
+    assert tables.append_rows(local_arrow(rows, JOINED), str(tmp_path), "joined") == 2
+    assert tables.append_rows(local_arrow([], JOINED), str(tmp_path), "joined") == 0  # no commit
+    tables.append(spark.createDataFrame(rows[:1], JOINED), str(tmp_path), "joined")
+    got = spark.read.format("delta").load(str(tmp_path / "joined"))
+    assert got.schema == spark.createDataFrame([], JOINED).schema
+    assert sorted(map(repr, got.collect())) == sorted(map(repr, spark.createDataFrame(rows + rows[:1], JOINED).collect()))
+    with pytest.raises(ValueError, match="unknown table"):
+        tables.append_rows(local_arrow(rows, JOINED), str(tmp_path), "marks")
 
 
 def test_removed_sequence_rows_and_an_empty_list(spark):

@@ -60,6 +60,16 @@ def test_file_stats_cover_only_the_named_columns_and_count_only_nulls_of_boolean
                                                    "nullCount": {"a": 0, "b": 1, "c": 1}}
 
 
+def test_file_stats_count_only_nulls_of_times_and_skip_arrays_and_structs():
+    from datetime import datetime, timezone
+
+    stamp = pa.array([datetime(2026, 1, 2, tzinfo=timezone.utc), None], pa.timestamp("us", tz="UTC"))
+    table = pa.table({"t": stamp, "v": pa.array([[1.5], None], pa.list_(pa.float32())),
+                      "s": pa.array([{"k": 1}, None], pa.struct([("k", pa.int64())])), "n": [2, 1]})
+    assert json.loads(file_stats(table, None)) == {"numRecords": 2, "minValues": {"n": 1}, "maxValues": {"n": 2},
+                                                   "nullCount": {"t": 1, "n": 0}}
+
+
 def _rows(run: int, count: int) -> pa.Table:
     return pa.table({"name": [f"s{run}_{k}" for k in range(count)], "n": list(range(count)),
                      "big": [run * 10**12 + k for k in range(count)], "x": [run + k / 8 for k in range(count)],

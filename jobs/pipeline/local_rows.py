@@ -26,6 +26,31 @@ def local_frame(spark, rows, schema: str):
     -------
     pyspark.sql.DataFrame
     """
+    from pyspark.sql.types import StructType
+
+    return spark.createDataFrame(local_arrow(rows, schema), StructType.fromDDL(schema))
+
+
+def local_arrow(rows, schema: str):
+    """The Arrow table of ``rows`` in Spark's Arrow types for ``schema`` (parsed by the active session).
+
+    Parameters
+    ----------
+    rows : sequence of tuple
+        As :func:`local_frame` takes them.
+    schema : str
+        The columns as a DDL string.
+
+    Returns
+    -------
+    pyarrow.Table
+        Every field nullable, as Spark's schema of the DDL; timestamps in UTC.
+
+    Raises
+    ------
+    ValueError
+        A row has another number of values than ``schema`` has columns.
+    """
     import pyarrow as pa
     from pyspark.sql.pandas.types import to_arrow_schema
     from pyspark.sql.types import StructType, TimestampType
@@ -42,7 +67,7 @@ def local_frame(spark, rows, schema: str):
         if isinstance(field.dataType, TimestampType):
             values = [_aware(v) for v in values]
         columns.append(pa.array(values, type=arrow_field.type))
-    return spark.createDataFrame(pa.Table.from_arrays(columns, schema=arrow), struct)
+    return pa.Table.from_arrays(columns, schema=arrow)
 
 
 def _aware(value):

@@ -41,7 +41,7 @@ from jobs.results_folder.schemas import (BLOCKS, JOINED, SEQUENCES, STATUS_ERROR
 from . import tables
 from .caching import CacheScope
 from .current import is_current, publish_current
-from .local_rows import local_frame, rows_with_keys
+from .local_rows import local_arrow, local_frame, rows_with_keys
 from .metrics import measured
 from .runs import RunSummary, mark_aborted, purge_aborted_rows, read_run_log, run_row
 
@@ -137,6 +137,13 @@ class _Run:
         self.passed(f"after-append:{table}")
         return written
 
+    def append_rows(self, rows, table: str) -> int:
+        # The driver's own rows (an Arrow table), through delta-rs, at the same kill points.
+        self.passed(f"before-append:{table}")
+        written = tables.append_rows(rows, self.out, table)
+        self.passed(f"after-append:{table}")
+        return written
+
     @contextmanager
     def stage(self, name: str):
         # Measured, then one progress line, so a long run shows where it is.
@@ -214,9 +221,9 @@ def _run_steps(run: _Run, partitions: int) -> None:
             return
         stage.rows_in = len(plan[3]) + len(plan[4])  # files to ingest, sequences removed
         run.begun = True  # from here on a failure rolls the run back (its rows may be committed)
-    # The 'started' row commits while ingest parses (a session's first Delta write is seconds of
-    # mostly idle warm-up); ingest appends nothing before that commit.
-    started = _Background(lambda: run.append(run_row(run.spark, run.config, run.summary), "runs"))
+    # The 'started' row commits (through delta-rs, on the driver) while ingest parses; ingest
+    # appends nothing before that commit.
+    started = _Background(lambda: run.append_rows(run_row(run.config, run.summary), "runs"))
     library = _ingest_step(run, *plan, started=started)
     run.passed("after-ingest")
     projection = None
@@ -233,7 +240,7 @@ def _run_steps(run: _Run, partitions: int) -> None:
     run.summary.status = "done"
     run.summary.seconds = time.perf_counter() - run.started  # up to its done row, as stored there
     run.passed("before-append:runs")
-    tables.append(run_row(run.spark, run.config, run.summary, projection), run.out, "runs")
+    tables.append_rows(run_row(run.config, run.summary, projection), run.out, "runs")
     run.finished = True  # committed: the run's rows count from now on
     run.reached("after-append:runs")
     _purge_step(run)
@@ -261,7 +268,7 @@ def _publish_step(run: _Run) -> None:
 def _roll_back_self(run: _Run) -> None:
     # Best effort: if this fails too (the disk is full, say), the next run rolls this one back.
     try:
-        mark_aborted(run.spark, run.out, [run.run_id])
+        mark_aborted(run.out, [run.run_id])
         run.summary.status = "aborted"
         purge_aborted_rows(run.spark, run.out)
     except Exception as exc:  # noqa: BLE001  (the original failure is the one to report)
@@ -272,7 +279,7 @@ def _recovery_step(run: _Run) -> None:
     # This run holds the lease, so every other run without an end is dead.
     dead = dead_runs(read_run_log(run.out))
     if dead:
-        mark_aborted(run.spark, run.out, dead, append=run.append)
+        mark_aborted(run.out, dead, append=run.append_rows)
         run.log(f"rolled back unfinished runs: {', '.join(dead)}")
 
 
@@ -589,4 +596,4 @@ def _mark_joined_step(run: _Run, library: _Library) -> int:
     # The new sequences are joined at their current versions under these parameters.
     j = run.config.join
     marks = [(s, library.versions[s], j.eps, j.l, j.delta, run.run_id) for s in library.new_ids]
-    return run.append(local_frame(run.spark, marks, JOINED), "joined")
+    return run.append_rows(local_arrow(marks, JOINED), "joined")

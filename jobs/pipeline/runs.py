@@ -7,7 +7,7 @@ from datetime import datetime, timezone
 from jobs.results_folder.schemas import RUN_ABORTED, RUNS, column_names
 
 from . import tables
-from .local_rows import local_frame
+from .local_rows import local_arrow
 
 
 @dataclass
@@ -53,12 +53,11 @@ def sql_string(value: str) -> str:
     return "'" + str(value).replace("'", "''") + "'"
 
 
-def run_row(spark, config, summary: RunSummary, projection=None):
+def run_row(config, summary: RunSummary, projection=None):
     """One row of the ``runs`` log: 'started' (no finish time), then 'done' or another end state.
 
     Parameters
     ----------
-    spark : pyspark.sql.SparkSession
     config : jobs.runtime.config.Config
         The run's parameters and paths.
     summary : RunSummary
@@ -68,8 +67,8 @@ def run_row(spark, config, summary: RunSummary, projection=None):
 
     Returns
     -------
-    pyspark.sql.DataFrame
-        One row of the ``runs`` schema.
+    pyarrow.Table
+        One row of the ``runs`` schema, for :func:`jobs.pipeline.tables.append_rows`.
     """
     j = config.join
     finished = datetime.now(timezone.utc) if summary.status != "started" else None
@@ -83,7 +82,7 @@ def run_row(spark, config, summary: RunSummary, projection=None):
     row = (summary.run_id, summary.status, summary.started_at, finished, str(config.library), j.eps, j.l,
            j.delta, j.method, config.grid.dims, *counts, proj, float(config.ingest.frame_rate),
            summary.pairs_refined, stages)
-    return local_frame(spark, [row], RUNS)
+    return local_arrow([row], RUNS)
 
 
 def read_run_log(out):
@@ -91,7 +90,7 @@ def read_run_log(out):
     return tables.read_metadata(out, "runs", ["run_id", "status"])
 
 
-def mark_aborted(spark, out, run_ids, append=None) -> None:
+def mark_aborted(out, run_ids, append=None) -> None:
     """Append an ``aborted`` row for each run: from that commit on, readers ignore the runs' rows.
 
     This is the whole roll-back as far as readers go: a row counts only if its run is done and not
@@ -100,22 +99,21 @@ def mark_aborted(spark, out, run_ids, append=None) -> None:
 
     Parameters
     ----------
-    spark : pyspark.sql.SparkSession
     out : str
         Results folder.
     run_ids : collection of str
         Runs to abort.
     append : callable, optional
-        ``append(df, table)`` to write with (default :func:`jobs.pipeline.tables.append`).
+        ``append(rows, table)`` to write the Arrow rows with (default
+        :func:`jobs.pipeline.tables.append_rows`).
     """
-    from pyspark.sql import functions as F
-
     ids = sorted(set(run_ids))
     if not ids:
         return
-    append = append or (lambda df, table: tables.append(df, out, table))
-    rows = [(r, RUN_ABORTED, *([None] * (len(column_names(RUNS)) - 2))) for r in ids]
-    append(local_frame(spark, rows, RUNS).withColumn("finished_at", F.current_timestamp()), "runs")
+    append = append or (lambda rows, table: tables.append_rows(rows, out, table))
+    now = datetime.now(timezone.utc)
+    rows = [(r, RUN_ABORTED, None, now, *([None] * (len(column_names(RUNS)) - 4))) for r in ids]
+    append(local_arrow(rows, RUNS), "runs")
 
 
 def purge_aborted_rows(spark, out) -> list[str]:

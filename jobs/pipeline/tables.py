@@ -110,6 +110,41 @@ def append(df, out, name: str) -> int:
         return -1
 
 
+def append_rows(rows, out, name: str) -> int:
+    """Append rows the driver holds to ``out/name`` in one transaction, through delta-rs.
+
+    For the job's bookkeeping rows (its run log rows and joined marks): a Spark append of a row
+    costs a job, a Parquet write in the JVM and about a second, delta-rs a few milliseconds.
+    The rows become one data file (:func:`jobs.pipeline.task_files.write_task_file`), committed
+    as :func:`jobs.pipeline.task_files.commit_task_files` commits a task's, with the table's
+    :data:`CREATE_PROPERTIES` if the append creates it.
+
+    Parameters
+    ----------
+    rows : pyarrow.Table
+        Rows in the table's schema, as :func:`jobs.pipeline.local_rows.local_arrow` makes them.
+    out : str or Path
+        Results folder.
+    name : str
+        Table name.
+
+    Returns
+    -------
+    int
+        Rows committed; 0 for no rows, which commits nothing to an existing table.
+    """
+    from jobs.runtime.storage import current_settings, delta_location, is_object_store
+
+    from .task_files import commit_task_files, write_task_file
+
+    table_path(out, name)  # a known table
+    files = []
+    if rows.num_rows:
+        storage = current_settings() if is_object_store(out) else None
+        files.append(write_task_file(delta_location(out, name)[0], rows, stats_columns(name), storage))
+    return commit_task_files(out, name, files, rows.schema, CREATE_PROPERTIES.get(name))
+
+
 def _delta_rs_table(out, name: str):
     from deltalake import DeltaTable
 

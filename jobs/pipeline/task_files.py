@@ -57,17 +57,23 @@ def file_stats(table: pa.Table, columns) -> str:
     Returns
     -------
     str
-        ``{"numRecords", "minValues", "maxValues", "nullCount"}``. A boolean column, or one whose
-        values are all null, hold a NaN or an infinity, or (strings) are longer than Delta's
-        32-character prefix, has a null count only: readers then never skip the file by it.
+        ``{"numRecords", "minValues", "maxValues", "nullCount"}``. Bounds are kept of integer,
+        floating and string columns. Any other scalar column (booleans, timestamps, binary), or one
+        whose values are all null, hold a NaN or an infinity, or (strings) are longer than Delta's
+        32-character prefix, has a null count only: readers then never skip the file by it. Array,
+        map and struct columns have no statistics.
     """
     import pyarrow.compute as pc
 
     low, high, nulls = {}, {}, {}
     for name in table.column_names[:32] if columns is None else columns:
         column = table.column(name)
+        if pa.types.is_nested(column.type):
+            continue  # Delta keeps no statistics of arrays and maps; none of structs here either
         nulls[name] = column.null_count
-        if column.null_count == len(column) or pa.types.is_boolean(column.type):
+        bounded = pa.types.is_integer(column.type) or pa.types.is_floating(column.type) or pa.types.is_string(
+            column.type)
+        if column.null_count == len(column) or not bounded:
             continue
         if pa.types.is_floating(column.type) and not pc.all(pc.is_finite(column.drop_null())).as_py():
             continue
