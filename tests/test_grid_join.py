@@ -335,7 +335,7 @@ def test_cells_read_in_the_tasks_equal_the_definition_and_the_spark_read(spark, 
         shuffled = refs[rng.permutation(len(refs))]
         for k, ref in enumerate(refs):
             rows.append((seq_id, version, DELTA, k, 2 * k, 2 * k + 1, 2 * k, ref.tolist(), "r0"))
-            rows.append((seq_id, 3 - version, DELTA, k, 0, 1, 0, shuffled[k].tolist(), "r0"))  # an old version
+            rows.append((seq_id, 3 - version, DELTA, k, 0, 1, 0, (ref + 1).tolist(), "r0"))  # an old version
             rows.append((seq_id, version, 0.2, k, 0, 1, 0, shuffled[k].tolist(), "r0"))  # another delta
             rows.append((seq_id, version, DELTA, k, 0, 1, 0, (1 - ref).tolist(), "dead"))  # a run that does not count
     out = tmp_path / "out"
@@ -356,3 +356,33 @@ def test_cells_read_in_the_tasks_equal_the_definition_and_the_spark_read(spark, 
     assert spark_cells == got
     # A sequence without blocks of the delta gets no row; nothing is asked, nothing is read.
     assert stored_sequence_cells(spark, out, {"s0": 1, "s9": 1}, {"r0"}, EPS, DELTA, projection).count() == 1
+
+
+def test_the_projection_fitted_in_the_tasks_is_that_of_the_current_blocks_whatever_the_files(spark, tmp_path,
+                                                                                           walk_refs):
+    # The same current blocks, in one file or spread over three appends among rows that must not
+    # count, give the same projection. With every block in the sample (few blocks) it is the fit
+    # of exactly the current blocks, sorted by sequence and block; with a stride it is the fit of
+    # a sample no larger than PROJECTION_SAMPLE.
+    from jobs.pipeline.grid_join import stored_projection
+    from jobs.pipeline.tables import append
+    from wtsj_core.grid import PROJECTION_SAMPLE, fit_projection
+
+    current = {f"s{k}": 1 + k % 2 for k in range(5)}
+    good, noise = [], []
+    for seq_id, refs in walk_refs.items():
+        for k, ref in enumerate(refs):
+            good.append((seq_id, current[seq_id], DELTA, k, 2 * k, 2 * k + 1, 2 * k, ref.tolist(), "r0"))
+            noise.append((seq_id, 3 - current[seq_id], DELTA, k, 0, 1, 0, (ref + 1).tolist(), "r0"))
+            noise.append((seq_id, current[seq_id], DELTA, k, 0, 1, 0, (1 - ref).tolist(), "dead"))
+    one, three = str(tmp_path / "one"), str(tmp_path / "three")
+    append(spark.createDataFrame(good, BLOCKS), one, "blocks")
+    for part in (good[1::2] + noise[::2], noise[1::2], good[::2]):
+        append(spark.createDataFrame(part, BLOCKS), three, "blocks")
+    fits = [stored_projection(spark, out, current, {"r0"}, DELTA, 3, seed=4) for out in (one, three)]
+    by_definition = fit_projection(np.asarray([r[7] for r in sorted(good, key=lambda r: (r[0], r[3]))]), 3, 4)
+    assert np.array_equal(fits[0], fits[1]) and np.allclose(fits[0], by_definition, rtol=0, atol=1e-12)
+    sampled = [stored_projection(spark, out, current, {"r0"}, DELTA, 3, seed=4, expected_rows=len(good) * 3000)
+               for out in (one, three)]
+    assert np.array_equal(sampled[0], sampled[1]) and sampled[0].shape == (3, fits[0].shape[1])
+    assert len(good) <= PROJECTION_SAMPLE  # so the first fit took them all

@@ -2,7 +2,8 @@
 
 * ingest:      the rows equal ``np.load`` / ``load_features`` of each file, bad files become error rows;
 * summarize:   the blocks equal the literal Alg. 5 of :func:`tests.naive.naive_summarize`, whether
-               made from the table or by ingest while it parses;
+               made from the table or by ingest's tasks while they parse (whose files, committed,
+               also hold the rows Spark's own parse gives);
 * join_pairs:  the connections read back from a Delta ``sequences`` table equal the BFS reference
                :func:`tests.naive.naive_l_eps_join` on every pair, and every connectable pair
                passed the block-level pre-test and was refined.
@@ -19,12 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
-from jobs.pipeline.ingest import ingest
+from jobs.pipeline.ingest import ingest, ingest_files
+from jobs.pipeline.local_rows import local_arrow
 from jobs.pipeline.grid_join import SEQUENCE_CELLS
 from jobs.pipeline.join_pairs import CONNECTIONS_SCHEMA, join_tiles
 from jobs.pipeline.task_files import commit_task_files
-from jobs.results_folder.schemas import CONNECTIONS, SEQUENCES
-from jobs.pipeline.summarize import blocks_of_ingested, summarize_sequences
+from jobs.results_folder.schemas import BLOCKS, CONNECTIONS, SEQUENCES
+from jobs.pipeline.summarize import summarize_sequences
 from jobs.pipeline.tables import append
 from wtsj_core.mocap import load_features
 
@@ -89,8 +91,9 @@ def test_ingest_parses_good_files_exactly_and_turns_bad_files_into_error_rows(sp
     assert "02_09.amc" in rows["02_09"].error and "file ends mid-frame" in rows["02_09"].error
 
 
-def test_ingest_that_summarizes_makes_the_blocks_of_the_stored_features(spark, tmp_path):
-    """ingest(delta=...) rows, turned into blocks rows, equal Alg. 5 on the features it stored; errors have none."""
+def test_ingest_tasks_write_the_rows_spark_parses_and_the_blocks_of_the_stored_features(spark, tmp_path):
+    """The files ingest's tasks write hold, once committed, the rows of the Spark parse (read back
+    through Spark's Delta reader) and the blocks of Alg. 5 on the features stored; errors have none."""
     rng = np.random.default_rng(5)
     walks = {f"walk_{k}": random_walk(rng, n, 30, 0.02).astype(np.float32) for k, n in enumerate((64, 150, 99))}
     for seq_id, feats in walks.items():
@@ -99,27 +102,31 @@ def test_ingest_that_summarizes_makes_the_blocks_of_the_stored_features(spark, t
     files = [(s, 2, "walk", str(tmp_path / f"{s}.npy")) for s in [*walks, "broken"]]
     files += [("02_01", 2, "02", str(SAMPLE / "subjects/02/02_01.amc"))]
     files_df = spark.createDataFrame(files, "seq_id string, version int, subject string, source string")
-    ingested = ingest(files_df, "run-8", delta=0.1).cache()
-    try:
-        rows = {r.seq_id: r for r in ingested.collect()}
-        assert rows["broken"].status == "error" and rows["broken"].block_start is None
-        got = {}
-        for r in blocks_of_ingested(ingested, 0.1, "run-8").collect():
-            assert (r.version, r.delta, r.run_id) == (2, 0.1, "run-8")
-            got.setdefault(r.seq_id, []).append(r)
-        only = {r.seq_id for r in blocks_of_ingested(ingested, 0.1, "run-8", ["walk_1"]).collect()}
-    finally:
-        ingested.unpersist()
-    assert sorted(got) == sorted([*walks, "02_01"]) and only == {"walk_1"}
+    out = str(tmp_path / "out")
+    written = {"sequences": [], "blocks": []}
+    for table, *row in ingest_files(files_df, out, "run-8", delta=0.1).collect():
+        written[table].append(tuple(row))
+    assert commit_task_files(out, "sequences", written["sequences"], local_arrow([], SEQUENCES).schema) == len(files)
+    assert commit_task_files(out, "blocks", written["blocks"], local_arrow([], BLOCKS).schema) > len(walks)
+    stored = spark.read.format("delta").load(f"{out}/sequences")
+    assert sorted(map(repr, stored.collect())) == sorted(map(repr, ingest(files_df, "run-8").collect()))
+    assert stored.schema == spark.createDataFrame([], SEQUENCES).schema
+    rows = {r.seq_id: r for r in stored.collect()}
+    assert rows["broken"].status == "error"
+    got = {}
+    for r in spark.read.format("delta").load(f"{out}/blocks").collect():
+        assert (r.version, r.delta, r.run_id) == (2, 0.1, "run-8")
+        got.setdefault(r.seq_id, []).append(r)
+    assert sorted(got) == sorted([*walks, "02_01"])
     for seq_id, blocks in got.items():
-        stored = np.asarray(rows[seq_id].features, dtype=np.float32).reshape(-1, 30)
+        features = np.asarray(rows[seq_id].features, dtype=np.float32).reshape(-1, 30)
         blocks.sort(key=lambda r: r.block_idx)
-        expected = naive_summarize(stored, 0.1)
+        expected = naive_summarize(features, 0.1)
         assert len(expected) > 1
         assert [r.block_idx for r in blocks] == list(range(len(expected)))
         assert [(r.start, r.end, r.ref_index) for r in blocks] == expected
         for r in blocks:
-            assert np.array_equal(np.asarray(r.ref, dtype=np.float32), stored[r.ref_index])
+            assert np.array_equal(np.asarray(r.ref, dtype=np.float32), features[r.ref_index])
 
 
 # -- stage 2: summarize ---------------------------------------------------------------------------

@@ -372,12 +372,13 @@ def test_plan_ingest_decides_by_size_mtime_then_content(tmp_path):
 
 
 def test_a_failing_append_rolls_the_run_back_and_ends_in_one_line(spark, tmp_path, cli):
-    # The blocks table's path is taken by a plain file: that append fails inside Spark/Delta.
+    # The joined table's path is taken by a plain file: that append, the run's last but its done
+    # row, fails after the sequences, blocks and connections have been committed.
     lib, out = tmp_path / "lib", tmp_path / "out"
     write_walks(lib, ["f_a", "f_b"], seed=71)
     out.mkdir()
     (out / MARKER).write_text(json.dumps({"format": FORMAT_NAME, "version": FORMAT_VERSION}))
-    (out / "blocks").write_text("not a table")
+    (out / "joined").write_text("not a table")
     code, stdout, err = cli("all-pairs", "--library", lib, "--out", out)
     lines = err.strip().splitlines()
     assert code == 1 and len(lines) == 1 and lines[0].startswith("wtsj: the run failed: "), err
@@ -386,3 +387,4 @@ def test_a_failing_append_rolls_the_run_back_and_ends_in_one_line(spark, tmp_pat
     assert sorted(log.status) == ["aborted", "started"] and len(set(log.run_id)) == 1
     assert job_connections(spark, out, finished=False) == [] and not (out / "_lease.json").exists()
     assert read_table(out, "sequences", columns=["run_id"]).empty  # its rows were deleted too
+    assert read_table(out, "connections", columns=["run_id"]).empty  # committed, then deleted

@@ -149,24 +149,109 @@ def stored_sequence_cells(spark, out, versions: dict, runs, eps: float, delta: f
     return keys.repartition(parts).mapInArrow(cells_of, SEQUENCE_CELLS)
 
 
-def _stored_cells(out: str, wanted: dict, runs: list, delta: float, projection: np.ndarray, side: float):
-    # The SEQUENCE_CELLS batch of the sequences ``wanted`` (seq_id -> version), from their blocks.
+def stored_projection(spark, out, versions: dict, runs, delta: float, dims: int, seed: int = 0,
+                      expected_rows: int | None = None) -> np.ndarray:
+    """Fit the grid projection on a sample of the current blocks stored in ``out/blocks``.
+
+    As :func:`stored_sequence_cells`, each task reads its share of the sequences' blocks through
+    delta-rs; it keeps the blocks a hash of ``(seq_id, block_idx, seed)`` picks, about
+    ``PROJECTION_SAMPLE`` of them in all, and only those reach the driver. The same blocks are
+    picked whatever the table's files and the tasks' shares, so every run fits the same
+    projection on the same blocks.
+
+    Parameters
+    ----------
+    spark : pyspark.sql.SparkSession
+    out : str or Path
+        Results folder.
+    versions : dict
+        ``seq_id -> version`` of every current sequence.
+    runs : collection of str
+        Runs whose ``blocks`` rows count.
+    delta : float
+        The blocks' radius.
+    dims : int
+        Number of grid dimensions k.
+    seed : int
+        Sampling seed (and the fit's).
+    expected_rows : int, optional
+        Rough number of blocks, to sample about ``PROJECTION_SAMPLE`` of them without counting.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(k, d)`` orthonormal rows (:func:`wtsj_core.grid.fit_projection` of the sample, sorted by
+        ``(seq_id, block_idx)`` and cut at ``PROJECTION_SAMPLE``).
+    """
+    from jobs.runtime.storage import current_settings, is_object_store, use_settings
+
+    storage = current_settings() if is_object_store(out) else None
+    out, runs = str(out), sorted(runs)
+    keys = local_frame(spark, sorted(versions.items()), "seq_id string, version int")
+    parts = max(1, min(len(versions), spark.sparkContext.defaultParallelism))
+
+    def sample(stride: int) -> list:
+        return keys.repartition(parts).mapInArrow(lambda batches: sample_of(batches, stride), _SAMPLE).collect()
+
+    def sample_of(batches: Iterator, stride: int) -> Iterator:
+        if storage is not None:
+            use_settings(storage)
+        wanted = {}
+        for batch in batches:
+            wanted.update(zip(batch.column("seq_id").to_pylist(), batch.column("version").to_pylist()))
+        if wanted:
+            ids, index, refs = _current_refs(out, wanted, runs, delta)
+            picked = np.fromiter((_sample_hash(s, int(b), seed) % stride == 0 for s, b in zip(ids, index)),
+                                 dtype=bool, count=len(ids))
+            yield pa.RecordBatch.from_arrays(
+                [pa.array(ids[picked], pa.string()), pa.array(index[picked], pa.int32()),
+                 pa.array(list(refs[picked]), pa.list_(pa.float32()))], schema=_SAMPLE_SCHEMA)
+
+    stride = max(1, (expected_rows or 0) // PROJECTION_SAMPLE)
+    rows = sample(stride) or (sample(1) if stride > 1 else [])  # an estimate far too high picks none
+    rows.sort(key=lambda r: (r.seq_id, r.block_idx))
+    refs = [r.ref for r in rows[:PROJECTION_SAMPLE]]
+    return fit_projection(np.asarray(refs, dtype=np.float64).reshape(len(refs), -1), dims, seed)
+
+
+_SAMPLE = "seq_id string, block_idx int, ref array<float>"
+_SAMPLE_SCHEMA = pa.schema([("seq_id", pa.string()), ("block_idx", pa.int32()), ("ref", pa.list_(pa.float32()))])
+
+
+def _sample_hash(seq_id: str, block_idx: int, seed: int) -> int:
+    # A hash of the block that no process's hash seed changes.
+    import zlib
+
+    return zlib.crc32(f"{seq_id}\x00{block_idx}\x00{seed}".encode())
+
+
+def _current_refs(out: str, wanted: dict, runs: list, delta: float):
+    # (seq_id, block_idx, (n, d) float32 refs) of the blocks of the sequences ``wanted``
+    # (seq_id -> version) at those versions, written by ``runs``.
     from jobs.results import read_arrow
 
-    table = read_arrow(out, "blocks", columns=["seq_id", "version", "ref"], filters=[
+    table = read_arrow(out, "blocks", columns=["seq_id", "version", "block_idx", "ref"], filters=[
         ("delta", "=", float(delta)), ("run_id", "in", runs), ("seq_id", "in", sorted(wanted))])
     ids = np.asarray(table.column("seq_id").to_pylist(), dtype=object)
     version = table.column("version").to_numpy()
     keep = np.fromiter((wanted.get(s) == v for s, v in zip(ids, version)), dtype=bool, count=len(ids))
     if not keep.any():
-        return pa.RecordBatch.from_pylist([], schema=_CELLS_SCHEMA)
+        return ids[keep], np.zeros(0, dtype=np.int32), np.zeros((0, 0), dtype=np.float32)
     refs = table.column("ref").combine_chunks()
     lengths = refs.value_lengths().to_numpy(zero_copy_only=False)
     if len(lengths) and (lengths != lengths[0]).any():
         raise ValueError(f"{out}/blocks: references of {sorted(set(lengths.tolist()))} dimensions in one delta")
     flat = refs.flatten().to_numpy(zero_copy_only=False).reshape(len(lengths), -1)
-    names = [cell_name(k) for k in cell_keys(flat[keep], projection, side)]
-    cells = (pd.DataFrame({"seq_id": ids[keep], "version": version[keep], "cell": names})
+    return ids[keep], table.column("block_idx").to_numpy()[keep], flat[keep]
+
+
+def _stored_cells(out: str, wanted: dict, runs: list, delta: float, projection: np.ndarray, side: float):
+    # The SEQUENCE_CELLS batch of the sequences ``wanted`` (seq_id -> version), from their blocks.
+    ids, _, refs = _current_refs(out, wanted, runs, delta)
+    if not len(ids):
+        return pa.RecordBatch.from_pylist([], schema=_CELLS_SCHEMA)
+    names = [cell_name(k) for k in cell_keys(refs, projection, side)]
+    cells = (pd.DataFrame({"seq_id": ids, "version": [wanted[s] for s in ids], "cell": names})
              .drop_duplicates().sort_values(["seq_id", "version", "cell"], kind="stable"))
     grouped = cells.groupby(["seq_id", "version"], sort=True).cell.agg(list)
     return pa.RecordBatch.from_arrays(

@@ -6,19 +6,19 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 from jobs.runtime.config import IngestConfig
 from jobs.runtime import s3
 from jobs.runtime.storage import bucket_and_key, current_settings, is_object_store, listing_prefix, use_settings
 from jobs.results_folder.file_identity import (FileIdentity, file_stat, object_stat, recording_files,
                                                recording_identity)
-from jobs.results_folder.schemas import SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED, column_names
+from jobs.results_folder.schemas import BLOCKS, SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED, column_names
 from wtsj_core.feature_file import FEATURE_SUFFIX, read_feature_file
 from wtsj_core.mocap import FEATURE_DIM
 
-# What ingest adds when it also summarizes: each ok sequence's blocks, as parallel arrays (the
-# references flattened, ``dim`` floats per block).
-BLOCK_COLUMNS = "block_start array<int>, block_end array<int>, block_ref_index array<int>, block_refs array<float>"
+from .task_files import TASK_FILES
+
 
 
 def library_files(library: str | Path) -> list[tuple[str, Path]]:
@@ -222,9 +222,11 @@ def _error_row(row: dict, reason: str) -> dict:
     return row | {"n_frames": 0, "dim": 0, "features": None, "status": STATUS_ERROR, "error": reason}
 
 
-def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig(), delta: float | None = None,
-           storage: s3.S3Settings | None = None):
-    """Parse every listed file in parallel (``mapInPandas``) into ``sequences`` rows.
+def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig(), storage: s3.S3Settings | None = None):
+    """Parse every listed file in parallel (``mapInPandas``) into ``sequences`` rows, as a DataFrame.
+
+    The job itself has its tasks write the rows (:func:`ingest_files`); this is the same parse
+    handed to Spark, for reading a library without a results folder.
 
     Parameters
     ----------
@@ -234,10 +236,6 @@ def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig(), delta
         Recorded on every row.
     settings : jobs.runtime.config.IngestConfig, optional
         Library frame rate, up axis and joint map (:func:`load_sequence`).
-    delta : float, optional
-        Also summarize every ok sequence into blocks of this radius in the same pass, while its
-        features are at hand: the rows then carry :data:`BLOCK_COLUMNS` too (null on errors),
-        which :func:`jobs.pipeline.summarize.blocks_of_ingested` turns into ``blocks`` rows.
     storage : jobs.runtime.s3.S3Settings, optional
         Where the S3 API answers, for a library on S3 (the executors read the bytes themselves).
 
@@ -247,35 +245,130 @@ def ingest(files_df, run_id: str, settings: IngestConfig = IngestConfig(), delta
         Rows of the ``sequences`` schema; failures have status ``error`` and the reason.
     """
     columns = column_names(SEQUENCES)
-    schema = SEQUENCES if delta is None else f"{SEQUENCES}, {BLOCK_COLUMNS}"
 
     def parse(batches: Iterator[pd.DataFrame]) -> Iterator[pd.DataFrame]:
         if storage is not None:
             use_settings(storage)
         for batch in batches:
             rows = [load_sequence(r.seq_id, r.version, r.subject, r.source, run_id, settings) for r in batch.itertuples()]
-            frame = pd.DataFrame(rows, columns=columns)
-            yield frame if delta is None else _with_blocks(frame, delta)
+            yield pd.DataFrame(rows, columns=columns)
 
     # One partition per core, without turning the frame into an RDD to count its partitions (a second).
     cores = files_df.sparkSession.sparkContext.defaultParallelism
-    return files_df.repartition(max(1, cores)).mapInPandas(parse, schema)
+    return files_df.repartition(max(1, cores)).mapInPandas(parse, SEQUENCES)
 
 
-def _with_blocks(frame: pd.DataFrame, delta: float) -> pd.DataFrame:
-    # The blocks of each ok row, from its features exactly as stored (float32), as
-    # jobs.pipeline.summarize.summarize_sequences computes them from the table.
+# One row per data file an ingest task wrote: the table it belongs to, and its Delta ``add`` fields.
+INGEST_FILES = f"table string, {TASK_FILES}"
+
+
+def ingest_files(files_df, out, run_id: str, settings: IngestConfig = IngestConfig(), delta: float | None = None,
+                 storage: s3.S3Settings | None = None):
+    """Parse every listed file in parallel; each task writes its rows as data files of the tables.
+
+    Each task parses its files (:func:`load_sequence`) and writes their ``sequences`` rows, and
+    with ``delta`` the ``blocks`` of its ok sequences, as one Parquet file per table into the
+    results folder's table folders (:func:`jobs.pipeline.task_files.write_task_file`). Nothing is
+    committed: the rows become visible once the driver commits the files
+    (:func:`jobs.pipeline.task_files.commit_task_files`); a file no commit names is invisible.
+
+    Parameters
+    ----------
+    files_df : pyspark.sql.DataFrame
+        ``(seq_id, version, subject, source)``: the files to ingest and the version each creates.
+    out : str or Path
+        Results folder.
+    run_id : str
+        Recorded on every row.
+    settings : jobs.runtime.config.IngestConfig, optional
+        Library frame rate, up axis and joint map.
+    delta : float, optional
+        Also summarize every ok sequence into blocks of this radius, from its features exactly
+        as stored (float32), as :func:`jobs.pipeline.summarize.summarize_sequences` does.
+    storage : jobs.runtime.s3.S3Settings, optional
+        Where the S3 API answers, for a library or a results folder on S3.
+
+    Returns
+    -------
+    pyspark.sql.DataFrame
+        :data:`INGEST_FILES` rows, one per file written; an action runs the tasks.
+    """
+    from jobs.runtime.storage import delta_location
+
+    from .local_rows import local_arrow
+    from .tables import stats_columns
+    from .task_files import arrow_schema, write_task_file
+
+    columns = column_names(SEQUENCES)
+    sequences_schema, blocks_schema = local_arrow([], SEQUENCES).schema, local_arrow([], BLOCKS).schema
+    targets = {name: (delta_location(out, name)[0], stats_columns(name)) for name in ("sequences", "blocks")}
+    file_schema = arrow_schema(INGEST_FILES)
+
+    def parse(batches: Iterator) -> Iterator:
+        if storage is not None:
+            use_settings(storage)
+        for batch in batches:
+            rows = [load_sequence(r["seq_id"], r["version"], r["subject"], r["source"], run_id, settings)
+                    for r in batch.to_pylist()]
+            made = {"sequences": pa.Table.from_pandas(pd.DataFrame(rows, columns=columns), sequences_schema,
+                                                      preserve_index=False)}
+            if delta is not None:
+                made["blocks"] = blocks_table(rows, delta, run_id, blocks_schema)
+            written = [(name, *write_task_file(targets[name][0], table, targets[name][1], storage))
+                       for name, table in made.items() if table.num_rows]
+            yield pa.RecordBatch.from_pylist([dict(zip(file_schema.names, w)) for w in written], schema=file_schema)
+
+    # One partition per core, without turning the frame into an RDD to count its partitions (a second).
+    cores = files_df.sparkSession.sparkContext.defaultParallelism
+    return files_df.repartition(max(1, cores)).mapInArrow(parse, INGEST_FILES)
+
+
+def blocks_table(rows, delta: float, run_id: str, schema: pa.Schema) -> pa.Table:
+    """The ``blocks`` rows of the ok ``sequences`` rows among ``rows`` (Alg. 5 on their stored features).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        ``sequences`` rows, as :func:`load_sequence` returns them.
+    delta : float
+        Block radius.
+    run_id : str
+        The run writing the blocks.
+    schema : pyarrow.Schema
+        The ``blocks`` table's Arrow schema.
+
+    Returns
+    -------
+    pyarrow.Table
+        One row per block, in sequence order then block order.
+    """
     from wtsj_core import summarize
 
-    from .summarize import features_of
-
-    made = {name: [None] * len(frame) for name in column_names(BLOCK_COLUMNS)}
-    for k, row in enumerate(frame.itertuples()):
-        if row.status != STATUS_OK:
+    parts = {name: [] for name in ("seq_id", "version", "block_idx", "start", "end", "ref_index", "ref")}
+    for row in rows:
+        if row["status"] != STATUS_OK:
             continue
-        summary = summarize(features_of(row), delta)
-        made["block_start"][k] = summary.start.astype(np.int32)
-        made["block_end"][k] = summary.end.astype(np.int32)
-        made["block_ref_index"][k] = summary.ref_index.astype(np.int32)
-        made["block_refs"][k] = summary.refs.astype(np.float32).reshape(-1)
-    return frame.assign(**made)
+        stored = np.asarray(row["features"], dtype=np.float32).reshape(int(row["n_frames"]), int(row["dim"]))
+        made = summarize(stored, delta).to_columns()
+        n = len(made["block_idx"])
+        parts["seq_id"].append(np.full(n, row["seq_id"], dtype=object))
+        parts["version"].append(np.full(n, row["version"], dtype=np.int32))
+        for name in ("block_idx", "start", "end", "ref_index"):
+            parts[name].append(made[name].astype(np.int32))
+        parts["ref"].append(made["ref"])
+    if not parts["seq_id"]:
+        return schema.empty_table()
+    refs = np.concatenate(parts["ref"])
+    count = len(refs)
+    width = refs.shape[1] if refs.ndim == 2 else 0
+    arrays = {
+        "seq_id": pa.array(np.concatenate(parts["seq_id"]), pa.string()),
+        "version": pa.array(np.concatenate(parts["version"])),
+        "delta": pa.array(np.full(count, float(delta))),
+        **{name: pa.array(np.concatenate(parts[name])) for name in ("block_idx", "start", "end", "ref_index")},
+        "ref": pa.ListArray.from_arrays(pa.array(np.arange(count + 1, dtype=np.int32) * width),
+                                        pa.array(refs.reshape(-1), pa.float32())),
+        "run_id": pa.array(np.full(count, run_id, dtype=object), pa.string()),
+    }
+    return pa.Table.from_arrays([arrays[name].cast(field.type) for name, field in zip(schema.names, schema)],
+                                schema=schema)

@@ -35,8 +35,7 @@ from jobs.results_folder.lease import Lease, LeaseBusy, acquire
 from jobs.results_folder.runs_log import current_versions, dead_runs, done_run_ids
 from jobs.runtime.storage import is_object_store
 from wtsj_core import family_tolerance
-from jobs.results_folder.schemas import (BLOCKS, JOINED, SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED,
-                                         column_names)
+from jobs.results_folder.schemas import BLOCKS, JOINED, SEQUENCES, STATUS_ERROR, STATUS_OK, STATUS_REMOVED
 
 from . import tables
 from .caching import CacheScope
@@ -44,6 +43,7 @@ from .current import is_current, publish_current
 from .local_rows import local_arrow, local_frame, rows_with_keys
 from .metrics import measured
 from .runs import RunSummary, mark_aborted, purge_aborted_rows, read_run_log, run_row
+from .task_files import commit_task_files
 
 # Appended tables in run order (the 'runs' log twice: the 'started' and the 'done' row).
 APPENDS = ("runs", "sequences", "blocks", "connections", "joined")
@@ -63,41 +63,8 @@ class _Library:
     new_ids: list  # ok sequences not joined at their current version under the run's parameters
     frames: dict  # seq_id -> frames
     valid_runs: set = field(default_factory=set)  # runs whose rows count for this run
-    ingested: object = None  # this run's checkpointed ingest output, with the blocks it made (or None)
-    ingested_ok: set = field(default_factory=set)  # the ok sequences in it
-
-
-class _Background:
-    """One call on its own thread (inheriting the session's thread-local properties).
-
-    :meth:`result` waits for it and returns its value or raises what it raised, a stop at a
-    checkpoint included; :meth:`wait` only waits.
-    """
-
-    def __init__(self, call: Callable[[], object]):
-        from pyspark import InheritableThread
-
-        self._value, self._error = None, None
-
-        def target() -> None:
-            try:
-                self._value = call()
-            except BaseException as exc:  # noqa: BLE001  (handed to the caller by result())
-                self._error = exc
-
-        self._thread = InheritableThread(target, name="wtsj-background", daemon=True)
-        self._thread.start()
-
-    def wait(self) -> None:
-        """Wait until the call has returned or raised."""
-        self._thread.join()
-
-    def result(self):
-        """Wait, then return the call's value or raise its exception."""
-        self.wait()
-        if self._error is not None:
-            raise self._error
-        return self._value
+    ingested_blocks: list = field(default_factory=list)  # the blocks files ingest wrote, not committed yet
+    ingested_ok: set = field(default_factory=set)  # the ok sequences this run ingested
 
 
 def new_run_id() -> str:
@@ -134,6 +101,14 @@ class _Run:
     def append(self, df, table: str) -> int:
         self.passed(f"before-append:{table}")
         written = tables.append(df, self.out, table)
+        self.passed(f"after-append:{table}")
+        return written
+
+    def commit_files(self, files, table: str, schema: str) -> int:
+        # Data files the tasks (or the driver) wrote, committed as one append. The caller passed
+        # 'before-append' before the files were written: writing them is the append's first half.
+        written = commit_task_files(self.out, table, files, local_arrow([], schema).schema,
+                                    tables.CREATE_PROPERTIES.get(table))
         self.passed(f"after-append:{table}")
         return written
 
@@ -221,16 +196,15 @@ def _run_steps(run: _Run, partitions: int) -> None:
             return
         stage.rows_in = len(plan[3]) + len(plan[4])  # files to ingest, sequences removed
         run.begun = True  # from here on a failure rolls the run back (its rows may be committed)
-    # The 'started' row commits (through delta-rs, on the driver) while ingest parses; ingest
-    # appends nothing before that commit.
-    started = _Background(lambda: run.append_rows(run_row(run.config, run.summary), "runs"))
-    library = _ingest_step(run, *plan, started=started)
+    # The 'started' row commits first: on the driver through delta-rs, it costs milliseconds.
+    run.append_rows(run_row(run.config, run.summary), "runs")
+    library = _ingest_step(run, *plan)
     run.passed("after-ingest")
     projection = None
     if library.new_ids:
-        blocks = _summarize_step(run, library)
+        _summarize_step(run, library)
         run.passed("after-summarize")
-        projection, cells = _grid_step(run, library, blocks)
+        projection, cells = _grid_step(run, library)
         run.passed("after-grid")
         _join_step(run, library, cells, partitions)
         run.passed("after-join")
@@ -407,35 +381,35 @@ def plan_ingest(listed: dict, stats: dict, current, rows, ingest_key: str | None
     return to_ingest, removed
 
 
-def _ingest_step(run: _Run, done, current, marks, to_ingest, removed, started: "_Background") -> _Library:
+def _ingest_step(run: _Run, done, current, marks, to_ingest, removed) -> _Library:
     import pandas as pd
 
-    from .ingest import ingest, removed_row
+    from .ingest import ingest_files, removed_row
 
-    frames, ingested = [], None
+    written = {"sequences": [], "blocks": []}
     with run.stage("ingest") as stage:
         stage.rows_in = len(to_ingest) + len(removed)
-        try:
-            if removed:
-                gone = [removed_row(s, v, src, run.run_id) for s, v, src in removed]
-                frames.append(local_frame(run.spark, gone, SEQUENCES))
-            if to_ingest:
-                # Parsed and summarized once (the blocks while the features are at hand), and kept
-                # as a local checkpoint: the sequences, the blocks and the grid all read that one
-                # parse, and a lost partition fails the run instead of parsing a file again (it may
-                # have changed).
-                files = local_frame(run.spark, to_ingest, "seq_id string, version int, subject string, source string")
-                storage = run.config.storage if is_object_store(run.config.library) else None
-                ingested = ingest(files, run.run_id, run.config.ingest, delta=run.config.join.delta,
-                                  storage=storage).localCheckpoint()
-                frames.insert(0, ingested.select(*column_names(SEQUENCES)))
-        except BaseException:
-            started.wait()  # no append of this run may still be running when it rolls back
-            raise
-        started.result()  # the 'started' row is committed (or the run stops with its failure)
-        if frames:
-            stage.rows_out = run.append(frames[0] if len(frames) == 1 else frames[0].unionByName(frames[1]),
-                                        "sequences")
+        if to_ingest or removed:
+            run.passed("before-append:sequences")
+        if to_ingest:
+            # Parsed and summarized once, in the tasks, which write the sequences' rows and their
+            # blocks as data files; the driver commits them (the blocks in the next stage). A
+            # retried task parses again, and only the files of the attempt that succeeded are
+            # committed, each holding what was read.
+            files = local_frame(run.spark, to_ingest, "seq_id string, version int, subject string, source string")
+            remote = is_object_store(run.config.library) or is_object_store(run.out)
+            found = ingest_files(files, run.out, run.run_id, run.config.ingest, delta=run.config.join.delta,
+                                 storage=run.config.storage if remote else None).collect()
+            for table, *row in found:
+                written[table].append(tuple(row))
+        if removed:
+            gone = [removed_row(s, v, src, run.run_id) for s, v, src in removed]
+            written["sequences"].append(tables.write_rows_file(local_arrow(gone, SEQUENCES), run.out, "sequences"))
+        in_files = sum(row[-1] for row in written["sequences"])
+        if in_files != len(to_ingest) + len(removed):
+            raise RuntimeError(f"ingest wrote {in_files} sequences rows for {len(to_ingest) + len(removed)} files")
+        if written["sequences"]:
+            stage.rows_out = run.commit_files(written["sequences"], "sequences", SEQUENCES)
     valid = set(done) | {run.run_id}
     columns = ["seq_id", "version", "status", "error", "n_frames", "run_id"]
     own = tables.read_metadata(run.out, "sequences", columns, filters=[("run_id", "=", run.run_id)])
@@ -452,8 +426,8 @@ def _ingest_step(run: _Run, done, current, marks, to_ingest, removed, started: "
     old = len(versions) - len(new_ids)
     s.pairs_considered = len(versions) * (len(versions) - 1) // 2 - old * (old - 1) // 2
     ingested_ok = {str(seq) for seq in own.seq_id[own.status == STATUS_OK]}
-    return _Library(versions, new_ids, {str(k): int(n) for k, n in ok.n_frames.items()}, valid, ingested,
-                    ingested_ok)
+    return _Library(versions, new_ids, {str(k): int(n) for k, n in ok.n_frames.items()}, valid,
+                    written["blocks"], ingested_ok)
 
 
 def _current_rows(run: _Run, df, library: _Library):
@@ -463,12 +437,13 @@ def _current_rows(run: _Run, df, library: _Library):
     return rows_with_keys(df, library.versions.items(), "seq_id string, version int")
 
 
-def _summarize_step(run: _Run, library: _Library):
-    # Blocks of every current ok version, computed once per version and delta. Returns them as a
-    # DataFrame when this run made them all, else None: the current blocks are the table's.
+def _summarize_step(run: _Run, library: _Library) -> None:
+    # Blocks of every current ok version, computed once per version and delta: ingest wrote those
+    # of the versions it made; other versions lacking blocks for this delta (made by earlier runs
+    # with another delta) are summarized from the table.
     from pyspark.sql import functions as F
 
-    from .summarize import blocks_of_ingested, summarize_sequences
+    from .summarize import summarize_sequences
 
     delta = run.config.join.delta
     stored = tables.read_metadata(run.out, "blocks", ["seq_id", "version", "run_id"],
@@ -478,37 +453,22 @@ def _summarize_step(run: _Run, library: _Library):
     missing = sorted(set(library.versions) - have)
     with run.stage("summarize") as stage:
         stage.rows_in = len(missing)
-        if missing:
-            # Blocks ingest made in this run are taken as they are; other versions lacking blocks
-            # for this delta (made by earlier runs) are summarized from the table.
-            made = sorted(set(missing) & library.ingested_ok)
-            rest = sorted(set(missing) - library.ingested_ok)
-            parts = [blocks_of_ingested(library.ingested, delta, run.run_id, made)] if made else []
-            if rest:
-                seqs = tables.spark_table(run.spark, run.out, "sequences", SEQUENCES).where(F.col("status") == STATUS_OK)
-                seqs = _current_rows(run, rows_with_keys(seqs, [(s,) for s in rest], "seq_id string"), library)
-                parts.append(summarize_sequences(seqs, delta, run.run_id))
-            blocks = parts[0] if len(parts) == 1 else parts[0].unionByName(parts[1])
-            stage.rows_out = run.append(blocks, "blocks")
-            if set(library.versions) <= set(made):
-                # Every current block is one this run made: the grid reads them from the checkpoint.
-                return blocks_of_ingested(library.ingested, delta, run.run_id, made)
-    return None
+        stage.rows_out = 0
+        if library.ingested_blocks:  # versions this run made, so none has stored blocks yet
+            run.passed("before-append:blocks")
+            stage.rows_out += run.commit_files(library.ingested_blocks, "blocks", BLOCKS)
+        rest = sorted(set(missing) - library.ingested_ok)
+        if rest:
+            seqs = tables.spark_table(run.spark, run.out, "sequences", SEQUENCES).where(F.col("status") == STATUS_OK)
+            seqs = _current_rows(run, rows_with_keys(seqs, [(s,) for s in rest], "seq_id string"), library)
+            stage.rows_out += run.append(summarize_sequences(seqs, delta, run.run_id), "blocks")
 
 
-def _current_blocks(run: _Run, library: _Library):
-    # Every current block of the run's delta, as a Spark read of the table.
-    from pyspark.sql import functions as F
-
-    blocks = tables.spark_table(run.spark, run.out, "blocks", BLOCKS).where(F.col("delta") == run.config.join.delta)
-    return _current_rows(run, blocks, library)
-
-
-def _grid_step(run: _Run, library: _Library, blocks):
+def _grid_step(run: _Run, library: _Library):
     # Grid cells of each sequence's block references, one row per sequence, kept in the
-    # executors: the join stage's tiles enumerate the candidate pairs from them. ``blocks`` is
-    # None when the current blocks are the table's (see _summarize_step).
-    from .grid_join import fit_block_projection, sequence_cells, stored_sequence_cells, with_new_flags
+    # executors: the join stage's tiles enumerate the candidate pairs from them. The tasks read
+    # the stored blocks themselves, for the cells and for a projection to fit.
+    from .grid_join import stored_projection, stored_sequence_cells, with_new_flags
 
     j = run.config.join
     with run.stage("grid") as stage:
@@ -518,14 +478,11 @@ def _grid_step(run: _Run, library: _Library, blocks):
         if projection is not None:
             run.log("  grid: the projection of the latest finished run, reused")
         else:
-            projection = fit_block_projection(_current_blocks(run, library) if blocks is None else blocks,
-                                              run.config.grid.dims, run.config.grid.seed,
-                                              expected_rows=total_frames // 8)
-        if blocks is None:
-            cells = stored_sequence_cells(run.spark, run.out, library.versions, library.valid_runs, j.eps, j.delta,
-                                          projection)
-        else:
-            cells = sequence_cells(blocks, j.eps, j.delta, projection)
+            projection = stored_projection(run.spark, run.out, library.versions, library.valid_runs, j.delta,
+                                           run.config.grid.dims, run.config.grid.seed,
+                                           expected_rows=total_frames // 8)
+        cells = stored_sequence_cells(run.spark, run.out, library.versions, library.valid_runs, j.eps, j.delta,
+                                      projection)
         if incremental:
             cells = with_new_flags(cells, library.new_ids)
         cells = run.cache.persist(cells)
@@ -562,7 +519,6 @@ def _join_step(run: _Run, library: _Library, cells, partitions: int) -> None:
     # survivors; the tasks write the connections' files, which one commit appends, and the counts
     # come back through the tasks' accumulator.
     from .join_pairs import CONNECTIONS_SCHEMA, join_tiles
-    from .task_files import commit_task_files
     from .tiles import tile_groups, tiles_for_share
 
     j = run.config.join

@@ -6,9 +6,8 @@ from collections.abc import Iterator
 import numpy as np
 import pandas as pd
 
-from jobs.results_folder.schemas import BLOCKS, STATUS_OK
+from jobs.results_folder.schemas import BLOCKS
 
-from .local_rows import rows_with_keys
 
 
 def features_of(row) -> np.ndarray:
@@ -52,38 +51,3 @@ def summarize_sequences(sequences_df, delta: float, run_id: str):
                 yield pd.concat(parts, ignore_index=True)
 
     return sequences_df.select("seq_id", "version", "n_frames", "dim", "features").mapInPandas(blocks, BLOCKS)
-
-
-def blocks_of_ingested(ingested_df, delta: float, run_id: str, seq_ids=None):
-    """The ``blocks`` rows that ingest made while parsing (``ingest(..., delta=delta)``).
-
-    Parameters
-    ----------
-    ingested_df : pyspark.sql.DataFrame
-        Output of :func:`jobs.pipeline.ingest.ingest` with ``delta``.
-    delta : float
-        The radius it was given.
-    run_id : str
-        The run writing the blocks.
-    seq_ids : collection of str, optional
-        Only these sequences (default: every ok row).
-
-    Returns
-    -------
-    pyspark.sql.DataFrame
-        Rows of the ``blocks`` schema, equal to :func:`summarize_sequences` of the same rows.
-    """
-    from pyspark.sql import functions as F
-
-    rows = ingested_df.where(F.col("status") == STATUS_OK)
-    if seq_ids is not None:
-        rows = rows_with_keys(rows, [(s,) for s in seq_ids], "seq_id string")
-    exploded = rows.select(
-        "seq_id", "version", "dim", "block_refs",
-        F.posexplode(F.arrays_zip("block_start", "block_end", "block_ref_index")).alias("block_idx", "block"))
-    return exploded.select(
-        "seq_id", "version", F.lit(float(delta)).alias("delta"), F.col("block_idx").cast("int").alias("block_idx"),
-        F.col("block.block_start").alias("start"), F.col("block.block_end").alias("end"),
-        F.col("block.block_ref_index").alias("ref_index"),
-        F.slice("block_refs", F.col("block_idx") * F.col("dim") + 1, F.col("dim")).alias("ref"),
-        F.lit(run_id).alias("run_id"))

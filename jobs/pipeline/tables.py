@@ -133,16 +133,38 @@ def append_rows(rows, out, name: str) -> int:
     int
         Rows committed; 0 for no rows, which commits nothing to an existing table.
     """
-    from jobs.runtime.storage import current_settings, delta_location, is_object_store
-
-    from .task_files import commit_task_files, write_task_file
+    from .task_files import commit_task_files
 
     table_path(out, name)  # a known table
-    files = []
-    if rows.num_rows:
-        storage = current_settings() if is_object_store(out) else None
-        files.append(write_task_file(delta_location(out, name)[0], rows, stats_columns(name), storage))
+    files = [write_rows_file(rows, out, name)] if rows.num_rows else []
     return commit_task_files(out, name, files, rows.schema, CREATE_PROPERTIES.get(name))
+
+
+def write_rows_file(rows, out, name: str) -> tuple:
+    """Write rows the driver holds as one data file of ``out/name``, committed by nobody yet.
+
+    Parameters
+    ----------
+    rows : pyarrow.Table
+        Rows in the table's schema.
+    out : str or Path
+        Results folder.
+    name : str
+        Table name.
+
+    Returns
+    -------
+    tuple
+        The file's :data:`jobs.pipeline.task_files.TASK_FILES` row, for
+        :func:`jobs.pipeline.task_files.commit_task_files`.
+    """
+    from jobs.runtime.storage import current_settings, delta_location, is_object_store
+
+    from .task_files import write_task_file
+
+    table_path(out, name)  # a known table
+    storage = current_settings() if is_object_store(out) else None
+    return write_task_file(delta_location(out, name)[0], rows, stats_columns(name), storage)
 
 
 def _delta_rs_table(out, name: str):
