@@ -130,23 +130,31 @@ def stored_sequence_cells(spark, out, versions: dict, runs, eps: float, delta: f
         :data:`SEQUENCE_CELLS`, one row per current sequence with blocks, equal to
         :func:`sequence_cells` of the same blocks.
     """
+    out, side, runs = str(out), cell_side(eps, delta), sorted(runs)
+    return _per_sequence_share(spark, out, versions, SEQUENCE_CELLS,
+                               lambda wanted: _stored_cells(out, wanted, runs, delta, projection, side))
+
+
+def _per_sequence_share(spark, out, versions: dict, schema: str, read):
+    # A frame of the current versions spread over the cores; each task passes its share
+    # (seq_id -> version) to ``read``, which returns one Arrow batch of ``schema`` from the
+    # table (with the driver's S3 settings when ``out`` is on S3).
     from jobs.runtime.storage import current_settings, is_object_store, use_settings
 
     storage = current_settings() if is_object_store(out) else None
-    out, side, runs = str(out), cell_side(eps, delta), sorted(runs)
     keys = local_frame(spark, sorted(versions.items()), "seq_id string, version int")
 
-    def cells_of(batches: Iterator) -> Iterator:
+    def share(batches: Iterator) -> Iterator:
         if storage is not None:
             use_settings(storage)
         wanted = {}
         for batch in batches:
             wanted.update(zip(batch.column("seq_id").to_pylist(), batch.column("version").to_pylist()))
         if wanted:
-            yield _stored_cells(out, wanted, runs, delta, projection, side)
+            yield read(wanted)
 
     parts = max(1, min(len(versions), spark.sparkContext.defaultParallelism))
-    return keys.repartition(parts).mapInArrow(cells_of, SEQUENCE_CELLS)
+    return keys.repartition(parts).mapInArrow(share, schema)
 
 
 def stored_projection(spark, out, versions: dict, runs, delta: float, dims: int, seed: int = 0,
@@ -183,29 +191,18 @@ def stored_projection(spark, out, versions: dict, runs, delta: float, dims: int,
         ``(k, d)`` orthonormal rows (:func:`wtsj_core.grid.fit_projection` of the sample, sorted by
         ``(seq_id, block_idx)`` and cut at ``PROJECTION_SAMPLE``).
     """
-    from jobs.runtime.storage import current_settings, is_object_store, use_settings
-
-    storage = current_settings() if is_object_store(out) else None
     out, runs = str(out), sorted(runs)
-    keys = local_frame(spark, sorted(versions.items()), "seq_id string, version int")
-    parts = max(1, min(len(versions), spark.sparkContext.defaultParallelism))
+
+    def sample_of(wanted: dict, stride: int):
+        ids, index, refs = _current_refs(out, wanted, runs, delta)
+        picked = np.fromiter((_sample_hash(s, int(b), seed) % stride == 0 for s, b in zip(ids, index)),
+                             dtype=bool, count=len(ids))
+        return pa.RecordBatch.from_arrays(
+            [pa.array(ids[picked], pa.string()), pa.array(index[picked], pa.int32()),
+             pa.array(list(refs[picked]), pa.list_(pa.float32()))], schema=_SAMPLE_SCHEMA)
 
     def sample(stride: int) -> list:
-        return keys.repartition(parts).mapInArrow(lambda batches: sample_of(batches, stride), _SAMPLE).collect()
-
-    def sample_of(batches: Iterator, stride: int) -> Iterator:
-        if storage is not None:
-            use_settings(storage)
-        wanted = {}
-        for batch in batches:
-            wanted.update(zip(batch.column("seq_id").to_pylist(), batch.column("version").to_pylist()))
-        if wanted:
-            ids, index, refs = _current_refs(out, wanted, runs, delta)
-            picked = np.fromiter((_sample_hash(s, int(b), seed) % stride == 0 for s, b in zip(ids, index)),
-                                 dtype=bool, count=len(ids))
-            yield pa.RecordBatch.from_arrays(
-                [pa.array(ids[picked], pa.string()), pa.array(index[picked], pa.int32()),
-                 pa.array(list(refs[picked]), pa.list_(pa.float32()))], schema=_SAMPLE_SCHEMA)
+        return _per_sequence_share(spark, out, versions, _SAMPLE, lambda wanted: sample_of(wanted, stride)).collect()
 
     stride = max(1, (expected_rows or 0) // PROJECTION_SAMPLE)
     rows = sample(stride) or (sample(1) if stride > 1 else [])  # an estimate far too high picks none
