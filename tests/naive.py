@@ -266,6 +266,38 @@ def naive_axis_rotation(axis, angle):
     return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 
 
+def naive_bvh_world(parents, offsets, channels, values):
+    """BVH forward kinematics frame by frame and joint by joint (the definition, no batching).
+
+    ``parents[j]`` is the parent of joint ``j`` (-1 for the root), ``offsets[j]`` its rest offset
+    and ``channels[j]`` its channel names in file order; ``values`` holds ``(n_frames,
+    n_channels)`` numbers in file order. A joint's local rotation is the product of its rotation
+    channels' axis rotations in listed order; a position channel replaces that coordinate of the
+    offset. Returns ``(positions (n, J, 3), rotations (n, J, 3, 3))``.
+    """
+    n, J = len(values), len(parents)
+    positions, rotations = np.zeros((n, J, 3)), np.zeros((n, J, 3, 3))
+    axes = {"X": (1, 0, 0), "Y": (0, 1, 0), "Z": (0, 0, 1)}
+    for f in range(n):
+        column = 0
+        for j in range(J):
+            local, t = np.eye(3), np.array(offsets[j], dtype=np.float64)
+            for name in channels[j]:
+                value = float(values[f, column])
+                column += 1
+                if name.endswith("rotation"):
+                    local = local @ naive_axis_rotation(axes[name[0]], np.radians(value))
+                else:
+                    t["XYZ".index(name[0])] = value
+            if parents[j] < 0:
+                positions[f, j], rotations[f, j] = t, local
+            else:
+                G = rotations[f, parents[j]]
+                positions[f, j] = positions[f, parents[j]] + G @ t
+                rotations[f, j] = G @ local
+    return positions, rotations
+
+
 def naive_slerp_matrix(R0, R1, t):
     """The rotation a fraction ``t`` of the way from ``R0`` to ``R1`` along the shorter arc.
 

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from wtsj_core.mocap import MocapParseError, geometric_features, load_features, read_amc, read_asf
 from wtsj_core.mocap import read_bvh
@@ -152,3 +154,70 @@ def test_missing_body_point_names_the_points_and_the_joints(tmp_path):
         geometric_features(motion)
     assert "Joints in the file: Hips, Arm, Arm_End." in info.value.reason
     assert "[skeleton.joints] or --joint-map" in info.value.reason
+
+
+@st.composite
+def _bvh_rigs(draw):
+    # A random hierarchy in file order (every parent comes before its children, as BVH nests them):
+    # (name, parent, offset, channels) per joint, end sites as leaves without channels.
+    n_joints = draw(st.integers(1, 6))
+    coordinate = st.floats(-50, 50, allow_nan=False)
+    joints, path = [], []
+    for k in range(n_joints):
+        depth = 0 if k == 0 else draw(st.integers(1, len(path)))
+        path = path[:depth]
+        parent = path[-1] if path else -1
+        rotations = draw(st.permutations(["Xrotation", "Yrotation", "Zrotation"]))
+        if k == 0 or draw(st.booleans()):
+            channels = draw(st.permutations([*rotations, "Xposition", "Yposition", "Zposition"]))
+        else:
+            channels = rotations[:draw(st.integers(1, 3))]
+        joints.append((f"J{k}", parent, tuple(draw(coordinate) for _ in range(3)), tuple(channels)))
+        path.append(len(joints) - 1)
+        if draw(st.booleans()):
+            joints.append((f"J{k}_End", len(joints) - 1, tuple(draw(coordinate) for _ in range(3)), ()))
+    return joints
+
+
+def _bvh_text(joints, values) -> str:
+    lines, depth_of = ["HIERARCHY"], {}
+    for index, (name, parent, offset, channels) in enumerate(joints):
+        depth = 0 if parent < 0 else depth_of[parent] + 1
+        depth_of[index] = depth
+        pad = "  " * depth
+        head = "ROOT" if parent < 0 else ("End Site" if not channels else "JOINT")
+        lines += [f"{pad}{head} {name}" if channels else f"{pad}End Site", f"{pad}{{",
+                  f"{pad}  OFFSET {' '.join(repr(v) for v in offset)}"]
+        if channels:
+            lines.append(f"{pad}  CHANNELS {len(channels)} {' '.join(channels)}")
+        following = joints[index + 1][1] if index + 1 < len(joints) else -1
+        closing = depth - (depth_of[following] + 1 if following >= 0 else 0) + 1
+        for level in range(closing):
+            lines.append("  " * (depth - level) + "}")
+    lines += ["MOTION", f"Frames: {len(values)}", "Frame Time: 0.0083333333"]
+    lines += [" ".join(repr(float(v)) for v in row) for row in values]
+    return "\n".join(lines) + "\n"
+
+
+@settings(max_examples=60)
+@given(_bvh_rigs(), st.integers(1, 4), st.integers(0, 2**32 - 1))
+def test_world_frames_equal_the_frame_by_frame_definition(tmp_path_factory, joints, n_frames, seed):
+    from wtsj_core.mocap.bvh import read_bvh_channels
+
+    from .naive import naive_bvh_world
+
+    n_channels = sum(len(channels) for *_, channels in joints)
+    rng = np.random.default_rng(seed)
+    values = np.round(rng.uniform(-720, 720, (n_frames, n_channels)), 3)
+    path = tmp_path_factory.mktemp("rig") / "rig.bvh"
+    path.write_text(_bvh_text(joints, values))
+    motion = read_bvh_channels(path)
+    assert [joint.name for joint in motion.rig.joints] == [
+        name if channels else f"{joints[parent][0]}_End" for name, parent, _, channels in joints]
+    positions, rotations = motion.rig.global_frames(motion.values)
+    expected_positions, expected_rotations = naive_bvh_world(
+        [parent for _, parent, _, _ in joints], [offset for _, _, offset, _ in joints],
+        [channels for *_, channels in joints], motion.values)
+    np.testing.assert_allclose(rotations, expected_rotations, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(positions, expected_positions, rtol=0, atol=1e-9)
+    assert np.array_equal(read_bvh(path).positions, positions)

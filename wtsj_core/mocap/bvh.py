@@ -17,12 +17,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from os import PathLike
 
+import numba
 import numpy as np
 
 from .channels import ChannelMotion, JointChannels, format_values
 from .errors import MocapParseError
 from .motion import Motion
-from .rotations import euler_rotations
 from .source import parse_float, parse_floats, read_lines
 
 _CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
@@ -400,32 +400,98 @@ def _parse_motion(path, lines: list[str], motion_line: int, n_channels: int):
 
 
 def _forward_kinematics(joints: list[_Joint], values: np.ndarray, keep_rotations: bool = False):
+    parents, offsets, positions_at, rotations_at, axes = _channel_layout(joints)
     n_frames = values.shape[0]
     positions = np.empty((n_frames, len(joints), 3))
-    rotations: dict[int, np.ndarray] = {}
+    rotations = np.empty((n_frames, len(joints), 3, 3))
+    _world_frames(np.ascontiguousarray(values, dtype=np.float64), parents, offsets, positions_at, rotations_at,
+                  axes, positions, rotations)
+    if keep_rotations:
+        return positions, rotations
+    return positions
+
+
+def _channel_layout(joints: list[_Joint]):
+    # Per joint: parent, rest offset, the value column of each position channel (-1: none), and
+    # the column and axis of each rotation channel in listed order (-1 past the last).
+    n = len(joints)
+    parents = np.array([joint.parent for joint in joints], dtype=np.int64)
+    offsets = np.array([joint.offset for joint in joints], dtype=np.float64).reshape(n, 3)
+    positions_at = np.full((n, 3), -1, dtype=np.int64)
+    rotations_at = np.full((n, 3), -1, dtype=np.int64)
+    axes = np.zeros((n, 3), dtype=np.int64)
     column = 0
     for index, joint in enumerate(joints):
-        columns = {channel: column + k for k, channel in enumerate(joint.channels)}
-        column += len(joint.channels)
-        translation = np.tile(joint.offset, (n_frames, 1))
-        for axis, letter in enumerate("XYZ"):
-            if f"{letter}position" in columns:
-                translation[:, axis] = values[:, columns[f"{letter}position"]]
-        rotation_channels = [c for c in joint.channels if c.endswith("rotation")]
-        # Listed left to right = applied last to first: reverse for euler_rotations.
-        angles = np.deg2rad(values[:, [columns[c] for c in reversed(rotation_channels)]])
-        local = euler_rotations(angles, "".join(c[0].lower() for c in reversed(rotation_channels)))
-        if joint.parent < 0:
-            positions[:, index] = translation
-            rotations[index] = local
-        else:
-            parent_rotation = rotations[joint.parent]
-            positions[:, index] = positions[:, joint.parent] + np.einsum(
-                "nij,nj->ni", parent_rotation, translation)
-            rotations[index] = parent_rotation @ local
-    if keep_rotations:
-        return positions, np.stack([rotations[k] for k in range(len(joints))], axis=1)
-    return positions
+        turns = 0
+        for channel in joint.channels:
+            axis = "XYZ".index(channel[0])
+            if channel.endswith("position"):
+                positions_at[index, axis] = column
+            else:
+                rotations_at[index, turns] = column
+                axes[index, turns] = axis
+                turns += 1
+            column += 1
+    return parents, offsets, positions_at, rotations_at, axes
+
+
+@numba.njit(cache=True, nogil=True)
+def _world_frames(values, parents, offsets, positions_at, rotations_at, axes, positions, rotations):
+    # G_J = G_P @ R_J and pos_J = pos_P + G_P @ t_J per frame (module docstring), in the order of
+    # operations of the batched numpy reference: R_J is built from the identity by multiplying
+    # each channel's axis rotation on the left, the last listed channel first.
+    to_radians = np.pi / 180.0
+    local = np.empty((3, 3))
+    turned = np.empty((3, 3))
+    turn = np.empty((3, 3))
+    for f in range(values.shape[0]):
+        for j in range(parents.shape[0]):
+            for a in range(3):
+                for b in range(3):
+                    local[a, b] = 1.0 if a == b else 0.0
+            for r in range(2, -1, -1):
+                column = rotations_at[j, r]
+                if column < 0:
+                    continue
+                angle = values[f, column] * to_radians
+                _rotate_left(local, axes[j, r], np.cos(angle), np.sin(angle), turn, turned)
+                local[:, :] = turned
+            t0, t1, t2 = offsets[j, 0], offsets[j, 1], offsets[j, 2]
+            if positions_at[j, 0] >= 0:
+                t0 = values[f, positions_at[j, 0]]
+            if positions_at[j, 1] >= 0:
+                t1 = values[f, positions_at[j, 1]]
+            if positions_at[j, 2] >= 0:
+                t2 = values[f, positions_at[j, 2]]
+            p = parents[j]
+            if p < 0:
+                positions[f, j, 0] = t0
+                positions[f, j, 1] = t1
+                positions[f, j, 2] = t2
+                rotations[f, j] = local
+                continue
+            for a in range(3):
+                g0, g1, g2 = rotations[f, p, a, 0], rotations[f, p, a, 1], rotations[f, p, a, 2]
+                positions[f, j, a] = positions[f, p, a] + (g0 * t0 + g1 * t1 + g2 * t2)
+                for b in range(3):
+                    rotations[f, j, a, b] = g0 * local[0, b] + g1 * local[1, b] + g2 * local[2, b]
+
+
+@numba.njit(cache=True, nogil=True)
+def _rotate_left(matrix, axis, cos, sin, turn, out):
+    # out = A @ matrix for the rotation A about one coordinate axis (rotations.axis_rotations),
+    # each entry summed over the inner index 0, 1, 2; ``turn`` is scratch space for A.
+    turn[:, :] = 0.0
+    b = (axis + 1) % 3
+    c = (axis + 2) % 3
+    turn[axis, axis] = 1.0
+    turn[b, b] = cos
+    turn[c, c] = cos
+    turn[b, c] = -sin
+    turn[c, b] = sin
+    for i in range(3):
+        for k in range(3):
+            out[i, k] = turn[i, 0] * matrix[0, k] + turn[i, 1] * matrix[1, k] + turn[i, 2] * matrix[2, k]
 
 
 def _rest_positions(joints: list[_Joint]) -> np.ndarray:
