@@ -44,6 +44,7 @@ def compile_kernels(library: Path = SAMPLE, eps: float = 0.25, l: int = 60, delt
     from wtsj_core.mocap import iter_library, load_features
     from wtsj_core.validation import check_sequence
 
+    _read_tiny_bvh()
     frames = [check_sequence(load_features(path).astype(np.float32), str(path)) for _, path in iter_library(library)]
     summaries = [summarize(P, delta) for P in frames]
     refs = np.concatenate([s.refs for s in summaries])
@@ -64,7 +65,39 @@ def compile_kernels(library: Path = SAMPLE, eps: float = 0.25, l: int = 60, delt
             pair_transitions(frames[a], frames[b], rows, eps)
             score_and_time_scale(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
         joined += blocks is not None
+    # Two equally long connections of one family take the best-path kernels, which the sample's
+    # pairs may not reach.
+    pair_transitions(frames[0], frames[0], np.array([[0, 9, 0, 9], [1, 10, 1, 10]]), eps)
     return joined
+
+
+_TINY_BVH = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation
+  End Site
+  {
+    OFFSET 0 1 0
+  }
+}
+MOTION
+Frames: 1
+Frame Time: 0.0333333
+0 0 0 10 20 30
+"""
+
+
+def _read_tiny_bvh() -> None:
+    # The sample library is AMC; BVH forward kinematics has a kernel of its own.
+    import tempfile
+
+    from wtsj_core.mocap import read_bvh
+
+    with tempfile.TemporaryDirectory(prefix="wtsj-precompile-") as folder:
+        path = Path(folder) / "tiny.bvh"
+        path.write_text(_TINY_BVH)
+        read_bvh(path)
 
 
 def main(argv=None) -> int:
