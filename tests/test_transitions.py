@@ -207,12 +207,14 @@ def tied_interval_sets(draw):
     return rows
 
 
-@given(st.one_of(interval_sets(), tied_interval_sets()), st.integers(0, 2**32 - 1), st.sampled_from([2, 3]))
+@given(st.one_of(interval_sets(), tied_interval_sets()), st.integers(0, 2**32 - 1), st.sampled_from([2, 3, 0]))
 def test_pair_transitions_equal_the_references_with_every_path_cost(rows, seed, levels):
     # Few distinct frame values: many members tie for their family's longest and the paths decide.
+    # With continuous values (levels 0) the best paths of tied members differ in cost and in
+    # length, so only the exact mean cost picks the reference's representative.
     rng = np.random.default_rng(seed)
-    P = rng.integers(0, levels, (100, 2)).astype(np.float64)
-    Q = rng.integers(0, levels, (100, 2)).astype(np.float64)
+    P, Q = ((rng.integers(0, levels, (100, 2)) if levels else rng.normal(size=(100, 2))).astype(np.float64)
+            for _ in range(2))
     eps = 10.0  # every pair matches, so every connection has a path
     families, chosen = pair_transitions(P, Q, rows, eps)
     want = naive_families(rows)

@@ -249,7 +249,8 @@ def join_trusted(
 
 
 def _finish(rows: np.ndarray, stats: JoinStats) -> tuple[np.ndarray, JoinStats]:
-    rows = rows[np.lexsort((rows[:, 3], rows[:, 1], rows[:, 2], rows[:, 0]))]
+    if len(rows) > 1:
+        rows = rows[np.lexsort((rows[:, 3], rows[:, 1], rows[:, 2], rows[:, 0]))]
     stats.connections = len(rows)
     return rows, stats
 
@@ -259,7 +260,7 @@ def _join_blockwise(P, Q, sP: Summary, sQ: Summary, eps, l, method, use_filter, 
     stats.blocks_p, stats.blocks_q = sP.n_blocks, sQ.n_blocks
     t0 = perf_counter()
     B = block_matching_matrix(sP, sQ, eps) if blocks is None else blocks.matrix
-    stats.block_pairs_matched = int(B.sum(dtype=np.int64))
+    stats.block_pairs_matched = int(np.count_nonzero(B))
     t1 = perf_counter()
     regions = block_regions(B, sP, sQ, l, use_filter) if blocks is None or not use_filter else blocks.regions
     stats.block_regions = len(regions)

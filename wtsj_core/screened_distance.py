@@ -22,6 +22,7 @@ block-wise fill skips its row or column there without computing any of its dista
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -132,7 +133,8 @@ def screen_thresholds(dim: int, norm_p: float, norm_q: float, eps: float) -> tup
     tuple of float
         Float32 squared distances ``<= sure`` match, ``> unsure`` do not.
     """
-    shift = 2.01 * _UNIT * (norm_p + norm_q) + np.sqrt(dim) * 2.0**-140
+    # Python floats: the same IEEE arithmetic as numpy scalars, at a fraction of the cost per pair.
+    shift = 2.01 * _UNIT * (float(norm_p) + float(norm_q)) + math.sqrt(dim) * 2.0**-140
     gamma = 1.01 * (dim + 1) * _UNIT
     tiny = dim * 2.0**-140
     low = eps * (1.0 - _MARGIN) - shift

@@ -289,10 +289,24 @@ def pair_transitions(P, Q, rows, eps: float, tolerance: int | None = None) -> tu
     n_families = int(families.max()) + 1 if len(families) else 0
     top, tied = _longest_members(rows, families, n_families)
     mean_costs = np.zeros(len(rows))
-    for k in np.flatnonzero(tied):
-        path, cost = best_path(P, Q, rows[k], eps)
-        mean_costs[k] = cost / len(path)
+    members = np.flatnonzero(tied)
+    if len(members):
+        P, Q = check_pair(P, Q)
+        eps = check_eps(eps)
+        chosen = rows[members]
+        if not ((0 <= chosen[:, 0]) & (chosen[:, 0] <= chosen[:, 1]) & (chosen[:, 1] < len(P))
+                & (0 <= chosen[:, 2]) & (chosen[:, 2] <= chosen[:, 3]) & (chosen[:, 3] < len(Q))).all():
+            raise ValueError(f"a connection is outside the sequences ({len(P)} x {len(Q)} frames)")
+        _mean_path_costs(P, Q, rows, members, eps * eps, mean_costs)
     return families, _chosen(families, n_families, top, mean_costs)
+
+
+@numba.njit(cache=True, nogil=True)
+def _mean_path_costs(P, Q, rows, members, eps2, out):
+    # out[k] = best path cost / path length of rows[k] for k in members (best_path's, in one call).
+    for k in members:
+        path, cost = _best_path(P, Q, rows[k, 0], rows[k, 1], rows[k, 2], rows[k, 3], eps2)
+        out[k] = cost / path.shape[0]
 
 
 @numba.njit(cache=True, nogil=True)
