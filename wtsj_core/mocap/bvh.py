@@ -437,9 +437,10 @@ def _channel_layout(joints: list[_Joint]):
 
 @numba.njit(cache=True, nogil=True)
 def _world_frames(values, parents, offsets, positions_at, rotations_at, axes, positions, rotations):
-    # G_J = G_P @ R_J and pos_J = pos_P + G_P @ t_J per frame (module docstring), in the order of
-    # operations of the batched numpy reference: R_J is built from the identity by multiplying
-    # each channel's axis rotation on the left, the last listed channel first.
+    # G_J = G_P @ R_J and pos_J = pos_P + G_P @ t_J per frame (module docstring). R_J, the product
+    # of the channels' axis rotations in listed order, is built from the identity by multiplying
+    # each on the left, the last listed channel first; every 3 x 3 product sums its inner index
+    # 0, 1, 2 in plain float64 (no BLAS, so no FMA).
     to_radians = np.pi / 180.0
     local = np.empty((3, 3))
     turned = np.empty((3, 3))
