@@ -185,8 +185,8 @@ def _bvh_text(joints, values) -> str:
         depth = 0 if parent < 0 else depth_of[parent] + 1
         depth_of[index] = depth
         pad = "  " * depth
-        head = "ROOT" if parent < 0 else ("End Site" if not channels else "JOINT")
-        lines += [f"{pad}{head} {name}" if channels else f"{pad}End Site", f"{pad}{{",
+        head = f"{'ROOT' if parent < 0 else 'JOINT'} {name}" if channels else "End Site"
+        lines += [f"{pad}{head}", f"{pad}{{",
                   f"{pad}  OFFSET {' '.join(repr(v) for v in offset)}"]
         if channels:
             lines.append(f"{pad}  CHANNELS {len(channels)} {' '.join(channels)}")

@@ -293,12 +293,16 @@ def pair_transitions(P, Q, rows, eps: float, tolerance: int | None = None) -> tu
     if len(members):
         P, Q = check_pair(P, Q)
         eps = check_eps(eps)
-        chosen = rows[members]
-        if not ((0 <= chosen[:, 0]) & (chosen[:, 0] <= chosen[:, 1]) & (chosen[:, 1] < len(P))
-                & (0 <= chosen[:, 2]) & (chosen[:, 2] <= chosen[:, 3]) & (chosen[:, 3] < len(Q))).all():
+        if not _inside(rows[members], len(P), len(Q)).all():
             raise ValueError(f"a connection is outside the sequences ({len(P)} x {len(Q)} frames)")
         _mean_path_costs(P, Q, rows, members, eps * eps, mean_costs)
     return families, _chosen(families, n_families, top, mean_costs)
+
+
+def _inside(rows: np.ndarray, m: int, n: int) -> np.ndarray:
+    # Whether each (k, 4) connection lies inside sequences of m and n frames, start <= end.
+    return ((0 <= rows[:, 0]) & (rows[:, 0] <= rows[:, 1]) & (rows[:, 1] < m)
+            & (0 <= rows[:, 2]) & (rows[:, 2] <= rows[:, 3]) & (rows[:, 3] < n))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -403,7 +407,7 @@ def best_path(P, Q, connection, eps: float) -> tuple[np.ndarray, float]:
     P, Q = check_pair(P, Q)
     eps = check_eps(eps)
     p0, p1, q0, q1 = (int(v) for v in connection)
-    if not (0 <= p0 <= p1 < len(P) and 0 <= q0 <= q1 < len(Q)):
+    if not _inside(np.array([[p0, p1, q0, q1]]), len(P), len(Q))[0]:
         raise ValueError(f"connection {tuple(connection)} is outside the sequences ({len(P)} x {len(Q)} frames)")
     path, cost = _best_path(P, Q, p0, p1, q0, q1, eps * eps)
     return path, float(cost)
