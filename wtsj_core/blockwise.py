@@ -17,8 +17,7 @@ from .block_pairs import SLACK, _squared_distances, block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
 from .grid import fit_projection, sample_rows
 from .matching import FLOAT32_SAFE_MAGNITUDE, _squared_distance
-from .screened_distance import (Screen, _gathered_distances32, _padded32, _squared_distance32, screen_thresholds,
-                                screened_match)
+from .screened_distance import Screen, _gathered_distances32, _padded32, _squared_distance32, screen_thresholds
 from .summary import Summary
 
 _BANK_AXES = 8  # projected dimensions of the batched pre-test's first, cheap test
@@ -74,17 +73,20 @@ _WIDE = 32  # padded features of the product's 30: the width the four-row kernel
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
-def _four_rows_distances32(P32, i0, i1, i2, i3, Q32, cols, n_cols, out):
-    # out[u, t] = float32 squared distance of frame (i0, i1, i2, i3)[u] of P to frame cols[t] of Q,
-    # for frames _WIDE floats wide. Each Q frame is loaded once for four rows; with the width a
-    # constant the compiler keeps the four sums in vector registers (on AVX2, 3.2 to 4.2 ns a
-    # distance in a micro-benchmark, against 5 to 7.5 one row at a time).
+def _four_rows_matches32(P32, i0, i1, i2, i3, Q32, cols, n_cols, col0, o0, o1, o2, o3, sure, unsure):
+    # o_u[cols[t] - col0] = 1 where the float32 squared distance of frame (i0, i1, i2, i3)[u] of P
+    # to frame cols[t] of Q is at most sure, else 0, for frames _WIDE floats wide; returns how
+    # many of these distances lie in the rounding band (sure, unsure]. Each Q frame is loaded
+    # once for four rows, and with the width a constant the compiler keeps the four sums in vector
+    # registers; deciding in the same loop saves a second pass over the distances.
     p0 = P32[i0]
     p1 = P32[i1]
     p2 = P32[i2]
     p3 = P32[i3]
+    band = 0
     for t in range(n_cols):
-        q = Q32[cols[t]]
+        c = cols[t]
+        q = Q32[c]
         s0 = np.float32(0.0)
         s1 = np.float32(0.0)
         s2 = np.float32(0.0)
@@ -99,78 +101,86 @@ def _four_rows_distances32(P32, i0, i1, i2, i3, Q32, cols, n_cols, out):
             s1 += d1 * d1
             s2 += d2 * d2
             s3 += d3 * d3
-        out[0, t] = s0
-        out[1, t] = s1
-        out[2, t] = s2
-        out[3, t] = s3
+        at = c - col0
+        o0[at] = np.uint8(s0 <= sure)
+        o1[at] = np.uint8(s1 <= sure)
+        o2[at] = np.uint8(s2 <= sure)
+        o3[at] = np.uint8(s3 <= sure)
+        band += (((s0 > sure) & (s0 <= unsure)) | ((s1 > sure) & (s1 <= unsure))
+                 | ((s2 > sure) & (s2 <= unsure)) | ((s3 > sure) & (s3 <= unsure)))
+    return band
 
 
 @numba.njit(cache=True, nogil=True)
-def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end, q_ref, B, a0, a1, b0, b1, eps2,
-                          sure, unsure, far_q, far_p, out):
-    # As _fill_region, through the float32 screen. Per matching block pair: the frames of P far
-    # from Q's block reference and the frames of Q far from P's are skipped (they match nothing
-    # there); the kept frames of P against the kept frames of Q four at a time (one at a time at
-    # another padded width), then the rare entries in the rounding band decided again exactly. Any
-    # summation order is within the screen's bound. Returns the frame distances computed,
-    # screening distances included.
+def _row_matches32(values, cols, n_cols, col0, o, sure, unsure):
+    # o[cols[t] - col0] = 1 where values[t] <= sure, else 0; returns the values in (sure, unsure].
+    band = 0
+    for t in range(n_cols):
+        value = values[t]
+        o[cols[t] - col0] = np.uint8(value <= sure)
+        band += (value > sure) & (value <= unsure)
+    return band
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end, B, a0, a1, b0, b1, eps2, sure,
+                          unsure, far_p, out):
+    # As _fill_region, through the float32 screen, one block of P at a time: the frames of Q in its
+    # matching blocks, less those far from its reference (they match none of its frames), against
+    # each of its frames, four frames at a time (one at a time at another padded width). Blocks
+    # hold a few frames, so one long column list per block of P keeps the vector loop busy where a
+    # list per block pair would not. Rows with a distance in the rounding band are decided again
+    # with the exact rule. Any summation order is within the screen's bound. Returns the frame
+    # distances computed, screening distances included.
     row0 = p_start[a0]
     col0 = q_start[b0]
     computed = 0
-    screen_rows = far_q < np.inf
     screen_cols = far_p < np.inf
-    values = np.empty((4, Q32.shape[0]), dtype=np.float32)
+    values = np.empty(Q32.shape[0], dtype=np.float32)
     cols = np.empty(Q32.shape[0], dtype=np.int64)
-    rows = np.empty(P32.shape[0], dtype=np.int64)
     wide = P32.shape[1] == _WIDE
     for a in range(a0, a1 + 1):
+        n_cols = 0
         for b in range(b0, b1 + 1):
-            if not B[a, b]:
-                continue
-            j0 = q_start[b]
-            j1 = q_end[b]
-            n_cols = 0
-            for j in range(j0, j1 + 1):
-                if screen_cols and _squared_distance32(P32, p_ref[a], Q32, j) > far_p:
-                    continue
-                cols[n_cols] = j
-                n_cols += 1
-            computed += (j1 - j0 + 1) * screen_cols
+            if B[a, b]:
+                for j in range(q_start[b], q_end[b] + 1):
+                    cols[n_cols] = j
+                    n_cols += 1
+        if n_cols == 0:
+            continue
+        if screen_cols:
+            computed += n_cols
+            _gathered_distances32(P32, p_ref[a], Q32, cols, n_cols, values)
+            kept = 0
+            for t in range(n_cols):
+                if values[t] <= far_p:
+                    cols[kept] = cols[t]
+                    kept += 1
+            n_cols = kept
             if n_cols == 0:
                 continue
-            n_rows = 0
-            for i in range(p_start[a], p_end[a] + 1):
-                computed += screen_rows
-                if screen_rows and _squared_distance32(P32, i, Q32, q_ref[b]) > far_q:
-                    continue
-                rows[n_rows] = i
-                n_rows += 1
-            computed += n_rows * n_cols
-            in_band = 0
-            r = 0
-            while r < n_rows:
-                if wide and n_rows - r >= 2:
-                    # Two or three rows left still go four at a time (the last one repeated): that
-                    # costs less than one row at a time.
-                    last = n_rows - 1
-                    _four_rows_distances32(P32, rows[r], rows[r + 1], rows[min(r + 2, last)], rows[min(r + 3, last)],
-                                           Q32, cols, n_cols, values)
-                    taken = min(4, n_rows - r)
-                else:
-                    _gathered_distances32(P32, rows[r], Q32, cols, n_cols, values[0])
-                    taken = 1
-                for u in range(taken):
-                    at = rows[r + u] - row0
+        i0 = p_start[a]
+        i1 = p_end[a]
+        computed += (i1 - i0 + 1) * n_cols
+        i = i0
+        while i <= i1:
+            if wide and i1 - i >= 1:
+                # Two or three rows left still go four at a time (the last one repeated): that
+                # costs less than one row at a time.
+                taken = min(4, i1 - i + 1)
+                r2 = min(i + 2, i1)
+                r3 = min(i + 3, i1)
+                band = _four_rows_matches32(P32, i, i + 1, r2, r3, Q32, cols, n_cols, col0, out[i - row0],
+                                            out[i + 1 - row0], out[r2 - row0], out[r3 - row0], sure, unsure)
+            else:
+                taken = 1
+                _gathered_distances32(P32, i, Q32, cols, n_cols, values)
+                band = _row_matches32(values, cols, n_cols, col0, out[i - row0], sure, unsure)
+            if band:
+                for r in range(i, i + taken):
                     for t in range(n_cols):
-                        value = values[u, t]
-                        out[at, cols[t] - col0] = np.uint8(value <= sure)
-                        in_band += (value > sure) & (value <= unsure)
-                r += taken
-            if in_band:
-                for i in range(p_start[a], p_end[a] + 1):
-                    for t in range(n_cols):
-                        j = cols[t]
-                        out[i - row0, j - col0] = screened_match(P, Q, P32, Q32, i, j, eps2, sure, unsure)
+                        out[r - row0, cols[t] - col0] = np.uint8(_squared_distance(P, r, Q, cols[t]) <= eps2)
+            i += taken
     return computed
 
 
@@ -192,8 +202,8 @@ def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float,
         Frame matching threshold.
     screen : Screen, optional
         :func:`wtsj_core.screened_distance.screen_pair` of ``P`` and ``Q``: distances are then
-        computed in float32 and only a rounding band in float64, and frames far from a block's
-        reference skip the block, with the same answer.
+        computed in float32 and only a rounding band in float64, and frames of Q far from a block
+        reference of P skip that block, with the same answer.
 
     Returns
     -------
@@ -207,8 +217,8 @@ def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float,
         computed = _fill_region(P, Q, sP.start, sP.end, sQ.start, sQ.end, B, a0, a1, b0, b1, eps * eps, out)
     else:
         computed = _fill_region_screened(P, Q, screen.P32, screen.Q32, sP.start, sP.end, sP.ref_index, sQ.start,
-                                         sQ.end, sQ.ref_index, B, a0, a1, b0, b1, eps * eps, screen.sure,
-                                         screen.unsure, screen.far_from_q_block, screen.far_from_p_block, out)
+                                         sQ.end, B, a0, a1, b0, b1, eps * eps, screen.sure, screen.unsure,
+                                         screen.far_from_p_block, out)
     return out, int(computed)
 
 
