@@ -24,7 +24,7 @@ import numba
 import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 
-from .reach import reach_and_opens
+from .reach import first_node_from, reach_and_opens
 
 _BATCH = 64  # bits per label word: the most floods one sweep can carry
 _ZERO = np.uint64(0)
@@ -94,28 +94,40 @@ def _flood_into(A, l, batch, max_row, max_col, opens, out):
             new_hi = -1
             left = _ZERO
             c = first
+            last = min(bound, w - 1)  # where a gap's skip stops: past it, only a chain goes on
             a_row = A[row]
             mr_row = max_row[row]
             mc_row = max_col[row]
+            lab_prev = lab[prev]
+            lab_cur = lab[cur]
+            rep_row = rep[row if several else 0]
             while c < w and (c <= bound or left != _ZERO):
-                x = lab[prev, c + 1] | lab[prev, c] | left | seed_lab[c + 1]
-                if a_row[c] == 0:
-                    x = _ZERO
+                # Unsigned indices: numba then adds no negative-index wraparound to each access.
+                u = np.uint64(c)
+                u1 = np.uint64(c + 1)
+                if a_row[u] == 0:
+                    # A gap between runs: no label enters it, and lab_cur is already clear there
+                    # (each row's labels are cleared once the next row is done).
+                    left = _ZERO
+                    c = first_node_from(a_row, c + 1, last)
+                    continue
+                x = lab_prev[u1] | lab_prev[u] | left | seed_lab[u1]
                 if x != _ZERO:
                     # Drop floods whose open node this node cannot carry to score l.
-                    x &= ~(rows_above[max(mr_row[c] - l + 1, -1) + 1]
-                           | cols_above[max(mc_row[c] - l + 1, -1) + 1])
+                    x &= ~(rows_above[np.uint64(max(mr_row[u] - l + 1, -1) + 1)]
+                           | cols_above[np.uint64(max(mc_row[u] - l + 1, -1) + 1)])
                     if several and x != _ZERO:
-                        r = rep[row, c]
+                        r = rep_row[u]
                         if r >= 0:
-                            x &= ~(rows_above[opens[r, 0]] & cols_above[opens[r, 1]])
+                            ur = np.uint64(r)
+                            x &= ~(rows_above[np.uint64(opens[ur, 0])] & cols_above[np.uint64(opens[ur, 1])])
                         else:
-                            rep[row, c] = b0 + order[trailing_zeros(x)]
+                            rep_row[u] = b0 + order[trailing_zeros(x)]
                     if x != _ZERO:
                         if new_lo == w:
                             new_lo = c
                         new_hi = c
-                        if mr_row[c] == row and mc_row[c] == c:
+                        if mr_row[u] == row and mc_row[u] == c:
                             # A closed node: the surviving floods all reach score l here (the reach
                             # test above); their open nodes in row-major order, skyline kept.
                             min_j = w
@@ -132,7 +144,7 @@ def _flood_into(A, l, batch, max_row, max_col, opens, out):
                                     out[n_out, 2] = bj[k]
                                     out[n_out, 3] = c
                                     n_out += 1
-                lab[cur, c + 1] = x
+                lab_cur[u1] = x
                 left = x
                 c += 1
             for t in range(lo, hi + 1):

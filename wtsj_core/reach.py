@@ -38,6 +38,42 @@ def reach_bounds(A):
 
 
 @numba.njit(cache=True, nogil=True)
+def last_node_at_or_before(a_row, j):
+    """Return the largest column ``<= j`` where the uint8 row ``a_row`` is nonzero, or -1.
+
+    Gaps between runs are skipped eight cells at a time (the compiler reads them as one word).
+    """
+    while j >= 7:
+        word = np.uint8(0)
+        for k in range(8):
+            word |= a_row[np.uint64(j - k)]
+        if word != 0:
+            break
+        j -= 8
+    while j >= 0 and a_row[np.uint64(j)] == 0:
+        j -= 1
+    return j
+
+
+@numba.njit(cache=True, nogil=True)
+def first_node_from(a_row, j, last):
+    """Return the smallest column in ``j .. last`` where the uint8 row ``a_row`` is nonzero, else ``last + 1``.
+
+    ``last`` must be a column of the row; gaps are skipped eight cells at a time.
+    """
+    while j + 7 <= last:
+        word = np.uint8(0)
+        for k in range(8):
+            word |= a_row[np.uint64(j + k)]
+        if word != 0:
+            break
+        j += 8
+    while j <= last and a_row[np.uint64(j)] == 0:
+        j += 1
+    return j
+
+
+@numba.njit(cache=True, nogil=True)
 def reach_and_opens(A, l):
     """One backward pass over the runs of nodes: reach bounds, startable open nodes, node count.
 
@@ -79,32 +115,33 @@ def reach_and_opens(A, l):
         row_i = np.int32(i)
         j = w - 1
         while j >= 0:
-            if a_row[j] == 0:
-                j -= 1
+            if a_row[np.uint64(j)] == 0:
+                j = last_node_at_or_before(a_row, j - 1)
                 continue
             # A run of nodes ends at column j.
             right_r = minus
             right_c = minus
-            if j + 1 < w and a_next[j + 1]:
-                diag_r = r_next[j + 1]
-                diag_c = c_next[j + 1]
+            if j + 1 < w and a_next[np.uint64(j + 1)]:
+                diag_r = r_next[np.uint64(j + 1)]
+                diag_c = c_next[np.uint64(j + 1)]
             else:
                 diag_r = minus
                 diag_c = minus
             e = j
-            while j >= 0 and a_row[j] != 0:
+            while j >= 0 and a_row[np.uint64(j)] != 0:
                 j -= 1
             # The run is columns s..e; s is the only node of it without a left neighbour.
             s = j + 1
             nodes += e - s + 1
             for t in range(e, s - 1, -1):
-                below_on = a_next[t] != 0
-                down_r = r_next[t] if below_on else minus
-                down_c = c_next[t] if below_on else minus
+                u = np.uint64(t)  # unsigned: numba adds no negative-index wraparound
+                below_on = a_next[u] != 0
+                down_r = r_next[u] if below_on else minus
+                down_c = c_next[u] if below_on else minus
                 right_r = max(max(row_i, down_r), max(diag_r, right_r))
                 right_c = max(max(np.int32(t), down_c), max(diag_c, right_c))
-                r_row[t] = right_r
-                c_row[t] = right_c
+                r_row[u] = right_r
+                c_row[u] = right_c
                 diag_r = down_r
                 diag_c = down_c
             if (i <= h - l and s <= w - l and r_row[s] >= i + l - 1 and c_row[s] >= s + l - 1
