@@ -212,10 +212,11 @@ def small_structures(draw):
 def checkreach_and_opens(M, l):
     A = np.ascontiguousarray(M, dtype=np.uint8)
     h, w = A.shape
-    max_row, max_col, opens, nodes = reach_and_opens(A, l)
+    bounds, opens, nodes = reach_and_opens(A, l)
     assert nodes == int(A.sum())
-    assert max_row.shape == max_col.shape == (h, w)
-    assert max_row.dtype == max_col.dtype == np.int32 and opens.dtype == np.int64
+    assert bounds.shape == (h, w, 2)
+    assert bounds.dtype == np.int32 and opens.dtype == np.int64
+    max_row, max_col = bounds[:, :, 0], bounds[:, :, 1]
     on = A != 0  # the bounds are defined on the nodes only
     ref_row, ref_col = brute_reach(M)
     np.testing.assert_array_equal(max_row[on], ref_row[on])
@@ -408,7 +409,7 @@ def test_many_opens_cases_are_not_vacuous(name):
     # More than two batches of 64 startable open nodes at every l used below.
     M, _ = many_opens_case(name)
     for l in MANY_OPENS_L[name]:
-        assert len(reach_and_opens(np.ascontiguousarray(M, dtype=np.uint8), l)[2]) > 128, (name, l)
+        assert len(reach_and_opens(np.ascontiguousarray(M, dtype=np.uint8), l)[1]) > 128, (name, l)
         assert many_opens_expected(name, l)
 
 
@@ -416,7 +417,7 @@ def test_comb_overflows_the_first_output_buffer():
     # Every open node reaches every tooth: more raw rows than flood_region first allocates.
     M, _ = many_opens_case("comb")
     A = np.ascontiguousarray(M, dtype=np.uint8)
-    n_open = len(reach_and_opens(A, 1)[2])
+    n_open = len(reach_and_opens(A, 1)[1])
     assert len(flood_region(A, 1)) > 4096 + 16 * n_open
 
 

@@ -45,7 +45,7 @@ def _above_table(values, size, out):
 
 
 @numba.njit(cache=True, nogil=True)
-def _flood_into(A, l, batch, max_row, max_col, opens, out):
+def _flood_into(A, l, batch, bounds, opens, out):
     # The sweeps; returns the rows written to out, or -1 if out is too small. No array variable is
     # reassigned in here: numba then keeps the loops tight.
     h, w = A.shape
@@ -96,8 +96,7 @@ def _flood_into(A, l, batch, max_row, max_col, opens, out):
             c = first
             last = min(bound, w - 1)  # where a gap's skip stops: past it, only a chain goes on
             a_row = A[row]
-            mr_row = max_row[row]
-            mc_row = max_col[row]
+            b_row = bounds[row]
             lab_prev = lab[prev]
             lab_cur = lab[cur]
             rep_row = rep[row if several else 0]
@@ -114,8 +113,10 @@ def _flood_into(A, l, batch, max_row, max_col, opens, out):
                 x = lab_prev[u1] | lab_prev[u] | left | seed_lab[u1]
                 if x != _ZERO:
                     # Drop floods whose open node this node cannot carry to score l.
-                    x &= ~(rows_above[np.uint64(max(mr_row[u] - l + 1, -1) + 1)]
-                           | cols_above[np.uint64(max(mc_row[u] - l + 1, -1) + 1)])
+                    max_row = b_row[u, 0]
+                    max_col = b_row[u, 1]
+                    x &= ~(rows_above[np.uint64(max(max_row - l + 1, -1) + 1)]
+                           | cols_above[np.uint64(max(max_col - l + 1, -1) + 1)])
                     if several and x != _ZERO:
                         r = rep_row[u]
                         if r >= 0:
@@ -127,7 +128,7 @@ def _flood_into(A, l, batch, max_row, max_col, opens, out):
                         if new_lo == w:
                             new_lo = c
                         new_hi = c
-                        if mr_row[u] == row and mc_row[u] == c:
+                        if max_row == row and max_col == c:
                             # A closed node: the surviving floods all reach score l here (the reach
                             # test above); their open nodes in row-major order, skyline kept.
                             min_j = w
@@ -147,8 +148,8 @@ def _flood_into(A, l, batch, max_row, max_col, opens, out):
                 lab_cur[u1] = x
                 left = x
                 c += 1
-            for t in range(lo, hi + 1):
-                lab[prev, t + 1] = _ZERO
+            if hi >= lo:
+                lab_prev[lo + 1:hi + 2] = _ZERO  # a slice: the compiler makes it a block store
             for t in range(seed_first, seed_ptr):
                 seed_lab[bj[t] + 1] = _ZERO
             prev = cur
@@ -159,8 +160,8 @@ def _flood_into(A, l, batch, max_row, max_col, opens, out):
                 if seed_ptr == nb:
                     break
                 row = bi[seed_ptr]
-        for t in range(lo, hi + 1):
-            lab[prev, t + 1] = _ZERO
+        if hi >= lo:
+            lab[prev, lo + 1:hi + 2] = _ZERO
     return n_out
 
 
@@ -189,11 +190,11 @@ def flood_region(A, l, batch=_BATCH):
 @numba.njit(cache=True, nogil=True)
 def flood_region_counted(A, l, batch=_BATCH):
     """:func:`flood_region`, also returning the region's node count: ``(rows, nodes)``."""
-    max_row, max_col, opens, nodes = reach_and_opens(A, l)
+    bounds, opens, nodes = reach_and_opens(A, l)
     capacity = 4096 + 16 * opens.shape[0]  # rarely exceeded: a retry re-runs the sweeps
     while True:
         out = np.empty((capacity, 4), dtype=np.int64)
-        n_out = _flood_into(A, l, batch, max_row, max_col, opens, out)
+        n_out = _flood_into(A, l, batch, bounds, opens, out)
         if n_out >= 0:
             return out[:n_out].copy(), nodes
         capacity *= 4

@@ -87,13 +87,13 @@ def reach_and_opens(A, l):
     Returns
     -------
     tuple
-        ``(max_row, max_col, opens, nodes)``: ``(h, w)`` int32 bounds, defined on the nodes only
-        (off the nodes they are not written: readers look at nodes), ``(k, 2)`` int64 open
-        nodes that can start an l-connection sorted by ``(i + j, i)``, and the number of nodes.
+        ``(bounds, opens, nodes)``: ``(h, w, 2)`` int32 bounds, ``bounds[i, j] = (max_row,
+        max_col)`` of node ``(i, j)``, defined on the nodes only (off the nodes they are not
+        written: readers look at nodes), ``(k, 2)`` int64 open nodes that can start an
+        l-connection sorted by ``(i + j, i)``, and the number of nodes.
     """
     h, w = A.shape
-    max_row = np.empty((h, w), dtype=np.int32)
-    max_col = np.empty((h, w), dtype=np.int32)
+    bounds = np.empty((h, w, 2), dtype=np.int32)  # a node's two bounds side by side: one cache line
     # An open node has no left neighbour, so a row holds at most (w + 1) // 2 of them; the buffer
     # is only virtual memory until written.
     found = np.empty((max(0, h - l + 1) * ((max(0, w - l + 1) + 1) // 2), 2), dtype=np.int64)
@@ -106,12 +106,10 @@ def reach_and_opens(A, l):
         # neighbour in the run (its bound carried in a local) and the nodes below it, which the
         # row below (already done) holds; off-node cells are never read.
         a_row = A[i]
-        r_row = max_row[i]
-        c_row = max_col[i]
+        b_row = bounds[i]
         below = i + 1 < h
         a_next = A[i + 1] if below else no_row
-        r_next = max_row[i + 1] if below else r_row  # never taken where a_next is 0
-        c_next = max_col[i + 1] if below else c_row
+        b_next = bounds[i + 1] if below else b_row  # never read where a_next is 0
         row_i = np.int32(i)
         j = w - 1
         while j >= 0:
@@ -122,8 +120,8 @@ def reach_and_opens(A, l):
             right_r = minus
             right_c = minus
             if j + 1 < w and a_next[np.uint64(j + 1)]:
-                diag_r = r_next[np.uint64(j + 1)]
-                diag_c = c_next[np.uint64(j + 1)]
+                diag_r = b_next[np.uint64(j + 1), 0]
+                diag_c = b_next[np.uint64(j + 1), 1]
             else:
                 diag_r = minus
                 diag_c = minus
@@ -136,15 +134,15 @@ def reach_and_opens(A, l):
             for t in range(e, s - 1, -1):
                 u = np.uint64(t)  # unsigned: numba adds no negative-index wraparound
                 below_on = a_next[u] != 0
-                down_r = r_next[u] if below_on else minus
-                down_c = c_next[u] if below_on else minus
+                down_r = b_next[u, 0] if below_on else minus
+                down_c = b_next[u, 1] if below_on else minus
                 right_r = max(max(row_i, down_r), max(diag_r, right_r))
                 right_c = max(max(np.int32(t), down_c), max(diag_c, right_c))
-                r_row[u] = right_r
-                c_row[u] = right_c
+                b_row[u, 0] = right_r
+                b_row[u, 1] = right_c
                 diag_r = down_r
                 diag_c = down_c
-            if (i <= h - l and s <= w - l and r_row[s] >= i + l - 1 and c_row[s] >= s + l - 1
+            if (i <= h - l and s <= w - l and b_row[s, 0] >= i + l - 1 and b_row[s, 1] >= s + l - 1
                     and _is_open(A, i, s)):
                 found[count, 0] = i
                 found[count, 1] = s
@@ -157,7 +155,7 @@ def reach_and_opens(A, l):
     for k in range(count):
         opens[k, 0] = found[order[k], 0]
         opens[k, 1] = found[order[k], 1]
-    return max_row, max_col, opens, nodes
+    return bounds, opens, nodes
 
 
 @numba.njit(cache=True, nogil=True)
