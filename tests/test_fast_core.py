@@ -133,6 +133,10 @@ def test_maximal_sweep_declines_coordinates_past_its_packed_key():
     assert not maximal_sweep(rows + np.array([0, 0, 0, 1]), 1 << 23)[1]
     past = rows + np.array([0, 0, 0, 1])
     assert sorted(map(tuple, maximal_rows(past).tolist())) == sorted(naive_maximal(past.tolist()))
+    # Negative coordinates have no packed key either; maximal_rows then takes the general path.
+    below = np.array([[-3, 5, 0, 5], [-2, 4, 1, 4], [0, 9, -1, 9]], dtype=np.int64)
+    assert not maximal_sweep(below, 1 << 23)[1]
+    assert sorted(map(tuple, maximal_rows(below).tolist())) == sorted(naive_maximal(below.tolist()))
 
 
 def test_maximal_rows_of_many_ends_per_start_equal_the_definition():

@@ -114,14 +114,17 @@ def maximal_sweep(rows, cell_limit):
     -------
     tuple
         ``(kept, True)`` with the maximal distinct rows sorted by ``(p_start, q_start, -p_end,
-        -q_end)``, or ``(anything, False)`` when a coordinate is ``>= 2**15`` (no packed key).
+        -q_end)``, or ``(anything, False)`` when a coordinate is negative or ``>= 2**15`` (no
+        packed key).
     """
     k = rows.shape[0]
     top = 0
+    low = 0
     for t in range(k):
         for c in range(4):
             top = max(top, rows[t, c])
-    if top >= _KEY_SIDE:
+            low = min(low, rows[t, c])
+    if top >= _KEY_SIDE or low < 0:
         return rows[:0].copy(), False
     side = top + 1
     key = np.empty(k, dtype=np.int64)
@@ -171,7 +174,7 @@ def maximal_rows(rows: np.ndarray) -> np.ndarray:
     numpy.ndarray
         ``(r, 4)`` int64, the same rows as :func:`maximal_connections`, possibly in another order.
     """
-    if rows.shape[0] and rows.min() >= 0:
+    if rows.shape[0]:
         kept, done = maximal_sweep(np.ascontiguousarray(rows, dtype=np.int64), _FENWICK_CELL_LIMIT)
         if done:
             return kept
