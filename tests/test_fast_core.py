@@ -20,7 +20,7 @@ from wtsj_core.blockwise import block_matching_matrix, region_matrix
 from wtsj_core.flooding import flood_region
 from wtsj_core.maximal import maximal_connections, maximal_rows, maximal_sweep
 from wtsj_core.mocap import iter_library, load_features
-from wtsj_core.reach import reach_and_opens, reach_bounds
+from wtsj_core.reach import first_node_from, last_node_at_or_before, reach_and_opens, reach_bounds
 from wtsj_core.screened_distance import screen_pair, screen_thresholds, screened_match
 from wtsj_core.validation import check_pair
 
@@ -246,6 +246,29 @@ def test_reach_and_opens_on_full_and_empty_matrices(shape):
         for l in range(1, max(shape) + 2):
             checkreach_and_opens(M, l)
 
+
+
+@st.composite
+def gap_rows(draw):
+    # A row with long gaps (the word-wide skips) and short ones, and a start and a stop inside it.
+    w = draw(st.integers(1, 90))
+    row = np.zeros(w, dtype=np.uint8)
+    for at in draw(st.lists(st.integers(0, w - 1), max_size=6)):
+        row[at:at + draw(st.integers(1, 4))] = 1
+    j = draw(st.integers(-1, w - 1))
+    last = draw(st.integers(0, w - 1))
+    return row, j, last
+
+
+@examples(400)
+@given(gap_rows())
+def test_gap_skips_find_the_nearest_node_of_the_definition(case):
+    row, j, last = case
+    before = [c for c in range(j, -1, -1) if row[c]]
+    assert last_node_at_or_before(row, j) == (before[0] if before else -1)
+    after = [c for c in range(max(j, 0), last + 1) if row[c]]
+    if j >= 0:
+        assert first_node_from(row, j, last) == (after[0] if after else max(j, last + 1))
 
 # -- flooding on adversarial run structures -----------------------------------------------------
 def bands(m, n, thick, gap, links, seed):

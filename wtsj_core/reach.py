@@ -39,7 +39,7 @@ def reach_bounds(A):
 
 @numba.njit(cache=True, nogil=True)
 def last_node_at_or_before(a_row, j):
-    """Return the largest column ``<= j`` where the uint8 row ``a_row`` is nonzero, or -1.
+    """Return the largest column ``<= j`` where the uint8 row ``a_row`` is nonzero, or -1 (``j < len(a_row)``).
 
     Gaps between runs are skipped eight cells at a time (the compiler reads them as one word).
     """
@@ -57,9 +57,9 @@ def last_node_at_or_before(a_row, j):
 
 @numba.njit(cache=True, nogil=True)
 def first_node_from(a_row, j, last):
-    """Return the smallest column in ``j .. last`` where the uint8 row ``a_row`` is nonzero, else ``last + 1``.
+    """Return the smallest column in ``j .. last`` where the uint8 row ``a_row`` is nonzero, else ``max(j, last + 1)``.
 
-    ``last`` must be a column of the row; gaps are skipped eight cells at a time.
+    ``j >= 0`` and ``last`` a column of the row; gaps are skipped eight cells at a time.
     """
     while j + 7 <= last:
         word = np.uint8(0)
