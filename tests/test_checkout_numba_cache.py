@@ -56,9 +56,8 @@ def test_a_change_to_a_callees_module_reaches_the_cached_caller(tmp_path):
     # An update of reach.py alone: reach_and_opens now finds no open node, so no flood starts.
     reach = checkout / "wtsj_core" / "reach.py"
     text = reach.read_text()
-    assert text.count("    return max_row, max_col, opens, nodes\n") == 1
-    reach.write_text(text.replace("    return max_row, max_col, opens, nodes\n",
-                                  "    return max_row, max_col, opens[:0], nodes\n"))
+    assert text.count("    return bounds, opens, nodes\n") == 1
+    reach.write_text(text.replace("    return bounds, opens, nodes\n", "    return bounds, opens[:0], nodes\n"))
     three = probe(checkout, cache)
     assert three["misses"] == 1 and three["hits"] == 0
     assert three["rows"] == 0
