@@ -569,3 +569,11 @@ def naive_longest_run(flags):
         run = run + 1 if flag else 0
         best = max(best, run)
     return best
+
+
+def naive_decimals(text):
+    """Every whitespace-separated token of ``text`` through ``float()``; None if one is refused."""
+    try:
+        return np.array([float(token) for token in text.split()], dtype=np.float64)
+    except ValueError:
+        return None

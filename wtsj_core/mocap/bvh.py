@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from .channels import ChannelMotion, JointChannels, format_values
+from .decimal_text import parse_decimals
 from .errors import MocapParseError
 from .motion import Motion
 from .source import parse_float, parse_floats, read_lines
@@ -381,13 +382,14 @@ def _parse_motion(path, lines: list[str], motion_line: int, n_channels: int):
     if len(data) > n_frames:
         raise MocapParseError(path, first + n_frames + 1,
                               f"more frame lines than 'Frames: {n_frames}'")
-    tokens = " ".join(data).split()
-    values = None
-    if len(tokens) == n_frames * n_channels:
-        try:
-            values = np.array(list(map(float, tokens)), dtype=np.float64)
-        except ValueError:
-            values = None
+    values = parse_decimals(" ".join(data), n_frames * n_channels)
+    if values is None:
+        tokens = " ".join(data).split()
+        if len(tokens) == n_frames * n_channels:
+            try:
+                values = np.array(list(map(float, tokens)), dtype=np.float64)
+            except ValueError:
+                values = None
     if values is None or not np.isfinite(values).all():
         for number, line in enumerate(data, start=first + 1):  # find the offending line
             words = line.split()
