@@ -323,6 +323,8 @@ def _best_path(P, Q, p0, p1, q0, q1, eps2):
     inf = np.inf
     prev = np.full(w, inf)
     cur = np.full(w, inf)
+    columns = np.ascontiguousarray(Q[q0:q1 + 1].T)  # (d, w): a row's distances vectorise over j
+    row_d2 = np.empty(w)
     step = np.zeros((h, w), dtype=np.int8)  # 1: from (i-1, j), 2: from (i, j-1), 3: from (i-1, j-1)
     lo_prev, hi_prev = 0, -1
     final = inf
@@ -331,6 +333,9 @@ def _best_path(P, Q, p0, p1, q0, q1, eps2):
             break  # nothing reachable in the row above: nothing below either
         lo, hi = w, -1
         j = 0 if i == 0 else lo_prev
+        known = hi_prev if i > 0 else -1  # the cells up to the row above's last are computed at once
+        if known >= j:
+            _row_squared_distances(P, p0 + i, columns, j, known, row_d2)
         while j < w:
             best, how = inf, 0
             if i > 0 and prev[j] < best:
@@ -344,7 +349,7 @@ def _best_path(P, Q, p0, p1, q0, q1, eps2):
                     break  # no reachable neighbour here, nor further right
                 j += 1
                 continue
-            d2 = _squared_distance(P, p0 + i, Q, q0 + j)
+            d2 = row_d2[j] if j <= known else _squared_distance(P, p0 + i, Q, q0 + j)
             if d2 <= eps2:
                 cur[j] = np.sqrt(d2) if how == 0 else best + np.sqrt(d2)
                 step[i, j] = how
@@ -376,6 +381,20 @@ def _best_path(P, Q, p0, p1, q0, q1, eps2):
             i -= 1
             j -= 1
     return path[:n][::-1].copy(), final
+
+
+@numba.njit(cache=True, nogil=True)
+def _row_squared_distances(P, i, columns, j0, j1, out):
+    # out[j] = _squared_distance(P, i, Q, q0 + j) for j0 <= j <= j1, with columns = Q[q0:].T:
+    # every cell's sum is taken in the same order over the features, so the bits are the same.
+    row = out[j0:j1 + 1]
+    row[:] = 0.0
+    for k in range(columns.shape[0]):
+        pk = P[i, k]
+        column = columns[k, j0:j1 + 1]
+        for t in range(row.shape[0]):  # from 0: no negative-index wraparound, so it vectorises
+            diff = pk - column[t]
+            row[t] += diff * diff
 
 
 def best_path(P, Q, connection, eps: float) -> tuple[np.ndarray, float]:
