@@ -17,7 +17,8 @@ from .block_pairs import SLACK, _squared_distances, block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
 from .grid import fit_projection, sample_rows
 from .matching import FLOAT32_SAFE_MAGNITUDE, _squared_distance
-from .screened_distance import Screen, _gathered_distances32, _padded32, _squared_distance32, screen_thresholds
+from .screened_distance import (Screen, _gathered_distances32, _padded32, _squared_distance32, screen_thresholds,
+                                sure_below, unsure_above)
 from .summary import Summary
 
 _BANK_AXES = 8  # projected dimensions of the batched pre-test's first, cheap test
@@ -123,8 +124,8 @@ def _row_matches32(values, cols, n_cols, col0, o, sure, unsure):
 
 
 @numba.njit(cache=True, nogil=True)
-def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end, B, a0, a1, b0, b1, eps2, sure,
-                          unsure, far_p, out):
+def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end, B, a0, a1, b0, b1, eps, eps2,
+                          sure, unsure, far_p, shift, gamma, tiny, out):
     # As _fill_region, through the float32 screen, one block of P at a time: the frames of Q in its
     # matching blocks, less those far from its reference (they match none of its frames), against
     # each of its frames, four frames at a time (one at a time at another padded width). Blocks
@@ -132,13 +133,23 @@ def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end,
     # list per block pair would not. Rows with a distance in the rounding band are decided again
     # with the exact rule. Any summation order is within the screen's bound. Returns the frame
     # distances computed, screening distances included.
+    #
+    # With the distances D of the columns to the block's reference at hand, a group of rows whose
+    # own distances to it are at most r needs no distance where the triangle inequality decides:
+    # D <= eps - r matches every row of the group, D > eps + r none. The rows go in groups in
+    # order of r, so each group's r is as small as it can be.
     row0 = p_start[a0]
     col0 = q_start[b0]
     computed = 0
     screen_cols = far_p < np.inf
     values = np.empty(Q32.shape[0], dtype=np.float32)
     cols = np.empty(Q32.shape[0], dtype=np.int64)
+    group_cols = np.empty(Q32.shape[0], dtype=np.int64)
+    row_values = np.empty(Q32.shape[0], dtype=np.float32)
+    radii = np.empty(P.shape[0])
+    rows = np.empty(P.shape[0], dtype=np.int64)
     wide = P32.shape[1] == _WIDE
+    per_group = 4 if wide else 1
     for a in range(a0, a1 + 1):
         n_cols = 0
         for b in range(b0, b1 + 1):
@@ -148,6 +159,9 @@ def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end,
                     n_cols += 1
         if n_cols == 0:
             continue
+        i0 = p_start[a]
+        i1 = p_end[a]
+        n_rows = i1 - i0 + 1
         if screen_cols:
             computed += n_cols
             _gathered_distances32(P32, p_ref[a], Q32, cols, n_cols, values)
@@ -155,33 +169,77 @@ def _fill_region_screened(P, Q, P32, Q32, p_start, p_end, p_ref, q_start, q_end,
             for t in range(n_cols):
                 if values[t] <= far_p:
                     cols[kept] = cols[t]
+                    values[kept] = values[t]
                     kept += 1
             n_cols = kept
             if n_cols == 0:
                 continue
-        i0 = p_start[a]
-        i1 = p_end[a]
-        computed += (i1 - i0 + 1) * n_cols
-        i = i0
-        while i <= i1:
-            if wide and i1 - i >= 1:
-                # Two or three rows left still go four at a time (the last one repeated): that
-                # costs less than one row at a time.
-                taken = min(4, i1 - i + 1)
-                r2 = min(i + 2, i1)
-                r3 = min(i + 3, i1)
-                band = _four_rows_matches32(P32, i, i + 1, r2, r3, Q32, cols, n_cols, col0, out[i - row0],
-                                            out[i + 1 - row0], out[r2 - row0], out[r3 - row0], sure, unsure)
-            else:
-                taken = 1
-                _gathered_distances32(P32, i, Q32, cols, n_cols, values)
-                band = _row_matches32(values, cols, n_cols, col0, out[i - row0], sure, unsure)
-            if band:
-                for r in range(i, i + taken):
-                    for t in range(n_cols):
-                        out[r - row0, cols[t] - col0] = np.uint8(_squared_distance(P, r, Q, cols[t]) <= eps2)
-            i += taken
+            _rows_by_radius(P, p_ref[a], i0, n_rows, rows, radii)
+            computed += n_rows
+        else:
+            for r in range(n_rows):
+                rows[r] = i0 + r
+        g = 0
+        while g < n_rows:
+            taken = min(per_group, n_rows - g)
+            r0, r1 = rows[g], rows[g + min(1, taken - 1)]
+            r2, r3 = rows[g + min(2, taken - 1)], rows[g + taken - 1]
+            group = cols
+            n_group = n_cols
+            if screen_cols:
+                # The group's largest radius, widened past float64 rounding; eps moved inwards
+                # and outwards by 1e-6 keeps a margin for the exact rule's own rounding.
+                reach = radii[g + taken - 1] * (1.0 + 1e-12) + 1e-150
+                inside = sure_below(eps * (1.0 - 1e-6) - reach, shift, gamma, tiny)
+                outside = unsure_above(eps * (1.0 + 1e-6) + reach, shift, gamma, tiny)
+                group = group_cols
+                n_group = 0
+                o0, o1, o2, o3 = out[r0 - row0], out[r1 - row0], out[r2 - row0], out[r3 - row0]
+                for t in range(n_cols):  # branch-free: the three cases mix at random
+                    value = values[t]
+                    c = cols[t]
+                    at = c - col0
+                    match = np.uint8(value <= inside)
+                    o0[at] = match
+                    o1[at] = match
+                    o2[at] = match
+                    o3[at] = match
+                    group_cols[n_group] = c
+                    n_group += (value > inside) & (value <= outside)
+            if n_group:
+                computed += taken * n_group
+                if taken > 1:
+                    # Two or three rows still go four at a time (the last one repeated): that
+                    # costs less than one row at a time.
+                    band = _four_rows_matches32(P32, r0, r1, r2, r3, Q32, group, n_group, col0, out[r0 - row0],
+                                                out[r1 - row0], out[r2 - row0], out[r3 - row0], sure, unsure)
+                else:
+                    _gathered_distances32(P32, r0, Q32, group, n_group, row_values)
+                    band = _row_matches32(row_values, group, n_group, col0, out[r0 - row0], sure, unsure)
+                if band:
+                    for u in range(g, g + taken):
+                        r = rows[u]
+                        for t in range(n_group):
+                            out[r - row0, group[t] - col0] = np.uint8(_squared_distance(P, r, Q, group[t]) <= eps2)
+            g += taken
     return computed
+
+
+@numba.njit(cache=True, nogil=True)
+def _rows_by_radius(P, ref, i0, n_rows, rows, radii):
+    # rows[:n_rows] = frames i0 .. i0 + n_rows - 1 in order of their distance to frame ref,
+    # radii[:n_rows] those distances (float64, as the exact rule sums them); an insertion sort,
+    # since a block holds a few frames.
+    for r in range(n_rows):
+        i = i0 + r
+        radius = np.sqrt(_squared_distance(P, i, P, ref))
+        k = r
+        while k > 0 and radii[k - 1] > radius:
+            radii[k] = radii[k - 1]
+            rows[k] = rows[k - 1]
+            k -= 1
+        radii[k] = radius
+        rows[k] = i
 
 
 def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float,
@@ -217,8 +275,9 @@ def region_matrix(P, Q, sP: Summary, sQ: Summary, B, region, eps: float,
         computed = _fill_region(P, Q, sP.start, sP.end, sQ.start, sQ.end, B, a0, a1, b0, b1, eps * eps, out)
     else:
         computed = _fill_region_screened(P, Q, screen.P32, screen.Q32, sP.start, sP.end, sP.ref_index, sQ.start,
-                                         sQ.end, B, a0, a1, b0, b1, eps * eps, screen.sure, screen.unsure,
-                                         screen.far_from_p_block, out)
+                                         sQ.end, B, a0, a1, b0, b1, float(eps), eps * eps, screen.sure,
+                                         screen.unsure, screen.far_from_p_block, screen.shift, screen.gamma,
+                                         screen.tiny, out)
     return out, int(computed)
 
 

@@ -54,6 +54,9 @@ class Screen:
         ``far_from_q_block`` matches no frame of that block (every frame of a block lies within
         delta of its reference, so all its distances exceed eps); likewise for frames of Q and
         block references of P. ``inf`` where no delta was given.
+    shift, gamma, tiny : float
+        The pair's error terms (:func:`screen_errors`), for thresholds at other distances than
+        eps (:func:`sure_below`, :func:`unsure_above`). ``shift = inf`` makes them decide nothing.
     """
 
     P32: np.ndarray
@@ -62,6 +65,9 @@ class Screen:
     unsure: float
     far_from_q_block: float = np.inf
     far_from_p_block: float = np.inf
+    shift: float = np.inf
+    gamma: float = 0.0
+    tiny: float = 0.0
 
 
 @numba.njit(cache=True, nogil=True)
@@ -116,6 +122,69 @@ def _padded32(P: np.ndarray):
     return out, largest, norm
 
 
+def screen_errors(dim: int, norm_p: float, norm_q: float) -> tuple[float, float, float]:
+    """Return ``(shift, gamma, tiny)``, the float32 screen's error terms for frames of ``dim`` features.
+
+    Parameters
+    ----------
+    dim : int
+        Features per frame (zero padding adds nothing to a distance or its error).
+    norm_p, norm_q : float
+        Largest Euclidean norm of a frame of each sequence.
+
+    Returns
+    -------
+    tuple of float
+        ``shift`` bounds how far rounding both frames to float32 moves their distance, ``gamma``
+        the relative error of a float32 sum of squares in any order, ``tiny`` its underflow.
+    """
+    # Python floats: the same IEEE arithmetic as numpy scalars, at a fraction of the cost per pair.
+    shift = 2.01 * _UNIT * (float(norm_p) + float(norm_q)) + math.sqrt(dim) * 2.0**-140
+    return shift, 1.01 * (dim + 1) * _UNIT, dim * 2.0**-140
+
+
+@numba.njit(cache=True, nogil=True)
+def sure_below(distance, shift, gamma, tiny):
+    """The largest float32 squared distance the screen accepts as at most ``distance``.
+
+    Parameters
+    ----------
+    distance : float
+        The threshold (a distance, not squared).
+    shift, gamma, tiny : float
+        :func:`screen_errors` of the pair.
+
+    Returns
+    -------
+    float
+        A float32 squared distance ``<= sure_below(...)`` is, exactly, at most
+        ``distance * (1 - 1e-9)`` apart in float64; ``-1`` when no value is that sure.
+    """
+    low = distance * (1.0 - _MARGIN) - shift
+    return low * low * (1.0 - gamma) - tiny if low > 0 else -1.0
+
+
+@numba.njit(cache=True, nogil=True)
+def unsure_above(distance, shift, gamma, tiny):
+    """The float32 squared distance above which the screen knows the frames are farther than ``distance``.
+
+    Parameters
+    ----------
+    distance : float
+        The threshold (a distance, not squared).
+    shift, gamma, tiny : float
+        :func:`screen_errors` of the pair.
+
+    Returns
+    -------
+    float
+        A float32 squared distance ``> unsure_above(...)`` is, exactly, more than
+        ``distance * (1 + 1e-9)`` apart in float64.
+    """
+    high = distance * (1.0 + _MARGIN) + shift
+    return high * high * (1.0 + gamma) + tiny
+
+
 def screen_thresholds(dim: int, norm_p: float, norm_q: float, eps: float) -> tuple[float, float]:
     """Return ``(sure, unsure)`` for frames of ``dim`` features with norms up to ``norm_p``, ``norm_q``.
 
@@ -133,15 +202,8 @@ def screen_thresholds(dim: int, norm_p: float, norm_q: float, eps: float) -> tup
     tuple of float
         Float32 squared distances ``<= sure`` match, ``> unsure`` do not.
     """
-    # Python floats: the same IEEE arithmetic as numpy scalars, at a fraction of the cost per pair.
-    shift = 2.01 * _UNIT * (float(norm_p) + float(norm_q)) + math.sqrt(dim) * 2.0**-140
-    gamma = 1.01 * (dim + 1) * _UNIT
-    tiny = dim * 2.0**-140
-    low = eps * (1.0 - _MARGIN) - shift
-    sure = low * low * (1.0 - gamma) - tiny if low > 0 else -1.0
-    high = eps * (1.0 + _MARGIN) + shift
-    unsure = high * high * (1.0 + gamma) + tiny
-    return float(sure), float(unsure)
+    errors = screen_errors(dim, norm_p, norm_q)
+    return float(sure_below(float(eps), *errors)), float(unsure_above(float(eps), *errors))
 
 
 def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float, delta_p: float | None = None,
@@ -170,12 +232,13 @@ def screen_pair(P: np.ndarray, Q: np.ndarray, eps: float, delta_p: float | None 
     Q32, largest_q, norm_q = frames32(Q) if q32 is None else q32
     if max(largest_p, largest_q) > FLOAT32_SAFE_MAGNITUDE:
         return None
-    dim = P.shape[1]
-    sure, unsure = screen_thresholds(dim, norm_p, norm_q, eps)
+    errors = screen_errors(P.shape[1], norm_p, norm_q)
+    eps = float(eps)
+    sure, unsure = float(sure_below(eps, *errors)), float(unsure_above(eps, *errors))
     # Widened by SLACK as the block threshold is: summarize's delta test is itself a float64 sum.
-    far_q = np.inf if delta_q is None else screen_thresholds(dim, norm_p, norm_q, (eps + delta_q) * (1 + SLACK))[1]
-    far_p = np.inf if delta_p is None else screen_thresholds(dim, norm_p, norm_q, (eps + delta_p) * (1 + SLACK))[1]
-    return Screen(P32, Q32, sure, unsure, far_q, far_p)
+    far_q = np.inf if delta_q is None else float(unsure_above((eps + delta_q) * (1 + SLACK), *errors))
+    far_p = np.inf if delta_p is None else float(unsure_above((eps + delta_p) * (1 + SLACK), *errors))
+    return Screen(P32, Q32, sure, unsure, far_q, far_p, *errors)
 
 
 @numba.njit(cache=True, nogil=True, fastmath=True)
