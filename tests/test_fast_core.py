@@ -861,9 +861,10 @@ def _bank_candidates_match(summaries, a, b, eps, l, dims):
 
 @settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(2, 6), st.integers(1, 30),
-       st.sampled_from([1e-200, 1e-30, 1.0, 1e12, 1e17, 1e30]))
+       st.sampled_from([1e-200, 1e-30, 1.0, 1e12, 1e17, 1e30, 1e39]))
 def test_bank_candidates_equal_block_candidates_at_any_scale(seed, n_seqs, l, scale):
-    # Scales beyond float32's range (1e17, 1e30: the float32 screens must stand aside) and below
+    # Scales beyond float32's range (1e17, 1e30: the float32 screens must stand aside; 1e39: the
+    # float32 copies overflow, and a block's distance to its own copy is NaN) and below
     # its normal range (1e-30, 1e-200), with pairs placed one rounding step either side of the
     # block threshold: copies shifted by exactly the threshold, and by it times (1 +- 2**-52).
     from wtsj_core.block_pairs import block_threshold

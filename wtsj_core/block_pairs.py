@@ -70,16 +70,18 @@ def cell_side(eps: float, delta: float) -> float:
 def _squared_distances(x, YT, lo, hi, acc):
     # acc[t] = |x - Y[lo + t]|^2 with Y = YT.T, summed in feature order like
     # matching._squared_distance (same value, bit for bit); the inner loop runs over contiguous
-    # rows of YT, so it vectorizes without reordering any sum.
+    # rows of YT, so it vectorizes without reordering any sum. The slices are indexed from 0:
+    # with an index like lo + t numba checks for a negative index on every load, and the loop
+    # stays scalar (4x slower).
     n = hi - lo
-    for t in range(n):
-        acc[t] = 0.0
+    out = acc[:n]
+    out[:] = 0.0
     for k in range(x.shape[0]):
         xk = x[k]
-        row = YT[k]
+        row = YT[k, lo:hi]
         for t in range(n):
-            diff = xk - row[lo + t]
-            acc[t] += diff * diff
+            diff = xk - row[t]
+            out[t] += diff * diff
 
 
 @numba.njit(cache=True, nogil=True)

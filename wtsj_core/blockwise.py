@@ -17,7 +17,7 @@ from .block_pairs import SLACK, _squared_distances, block_threshold, pair_matrix
 from .filtering import _candidate_regions, _sorted_regions
 from .grid import fit_projection, sample_rows
 from .matching import FLOAT32_SAFE_MAGNITUDE, _squared_distance
-from .screened_distance import (Screen, _gathered_distances32, _padded32, _squared_distance32, screen_thresholds,
+from .screened_distance import (Screen, _gathered_distances32, _padded32, screen_thresholds,
                                 sure_below, unsure_above)
 from .summary import Summary
 
@@ -352,7 +352,8 @@ class BlockBank:
         self.box_low, self.box_high = _projected_boxes(self.projected, self.first, self.count)
         # Float32 copies screen both distance tests; a rounding band is decided in float64.
         self.refs32, largest, self._norm = _padded32(self.refs)
-        self.projected32_t = np.ascontiguousarray(self.projected.T, dtype=np.float32)
+        with np.errstate(over="ignore"):  # beyond float32's range the screens stand aside
+            self.projected32_t = np.ascontiguousarray(self.projected.T, dtype=np.float32)
         self._float32_safe = largest <= FLOAT32_SAFE_MAGNITUDE
 
     def _thresholds(self, limit: float, far: float) -> tuple[float, float, float]:
@@ -498,6 +499,8 @@ def _screen_pairs(refs, refs32, projected, projected32_t, low, high, first, coun
     x = np.empty(projected.shape[1], dtype=np.float32)
     row_any = np.empty(widest, dtype=np.uint8)
     col_any = np.empty(widest, dtype=np.uint8)
+    cols = np.empty(widest, dtype=np.int64)
+    values = np.empty(widest, dtype=np.float32)
     used = 0
     for p in range(start, pa.shape[0]):
         i = pa[p]
@@ -540,19 +543,23 @@ def _screen_pairs(refs, refs32, projected, projected32_t, low, high, first, coun
         for a in range(m):
             if not row_any[a]:
                 continue
-            seen = 0
+            # The columns still in, listed branch-free, then their distances in one vectorised call.
+            n_cols = 0
             for t in range(n):
-                if B[a, t]:
-                    value = _squared_distance32(refs32, fi + a, refs32, lo + t)
-                    if value <= sure:
-                        within = True
-                    elif value > unsure:
-                        within = False
-                    else:
-                        within = _squared_distance(refs, fi + a, refs, lo + t) <= limit2
-                    B[a, t] = within
-                    seen |= within
-                    col_any[t] |= within
+                cols[n_cols] = lo + t
+                n_cols += B[a, t]
+            _gathered_distances32(refs32, fi + a, refs32, cols, n_cols, values)
+            B[a, :] = 0
+            seen = 0
+            for s in range(n_cols):
+                value = values[s]
+                t = cols[s] - lo
+                within = value <= sure
+                if not within and not value > unsure:  # the band, and NaN (float32 overflow)
+                    within = _squared_distance(refs, fi + a, refs, cols[s]) <= limit2
+                B[a, t] = within
+                seen |= within
+                col_any[t] |= within
             row_any[a] = seen
         if not (_run_reaches(row_any[:m], row_w, l) and _run_reaches(col_any[:n], col_w, l)):
             continue
