@@ -577,3 +577,19 @@ def naive_decimals(text):
         return np.array([float(token) for token in text.split()], dtype=np.float64)
     except ValueError:
         return None
+
+
+def naive_tile_order(frames, groups, group, new_ids=None):
+    """Tiles by the sum of frame products over their pairs, largest first (ties by tile id).
+
+    Every pair ``a < b`` of ids is visited: it lies in tile ``group(a) * groups + group(b)``;
+    with ``new_ids``, only pairs holding a new id count.
+    """
+    cost = [0] * (groups * groups)
+    ids = sorted(frames)
+    for x, a in enumerate(ids):
+        for b in ids[x + 1:]:
+            if new_ids is not None and a not in new_ids and b not in new_ids:
+                continue
+            cost[group(a) * groups + group(b)] += frames[a] * frames[b]
+    return sorted(range(groups * groups), key=lambda t: (-cost[t], t))

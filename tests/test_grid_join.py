@@ -22,13 +22,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from jobs.pipeline.grid_join import fit_block_projection, grid_candidate_pairs, tile_candidates
-from jobs.pipeline.tiles import tile_groups, tile_sequences
+from jobs.pipeline.tiles import group_of, sequence_group, tile_groups, tile_order, tile_sequences
 from wtsj_core.grid import cell_side, neighbour_cell_pairs
 from jobs.results_folder.schemas import BLOCKS, column_names
 from wtsj_core import summarize
 from wtsj_core.blockwise import block_threshold
 
-from .naive import naive_close_pairs, naive_close_sequence_pairs, naive_grid_pairs, naive_projected_near_pairs
+from .naive import (naive_close_pairs, naive_close_sequence_pairs, naive_grid_pairs, naive_projected_near_pairs,
+                    naive_tile_order)
 from .smooth import random_walk
 
 EPS, DELTA = 0.25, 0.1
@@ -275,18 +276,51 @@ def test_tiles_enumerate_every_candidate_pair_exactly_once(seed, n, groups, chun
     assert set(got) == naive_cell_pairs(cells, new)
 
 
-@pytest.mark.parametrize("n, partitions", [(40, 9), (12, 4), (5, 1)])
-def test_each_tile_task_holds_exactly_its_tile(spark, n, partitions):
+@pytest.mark.parametrize("n, partitions, shuffled", [(40, 9, False), (40, 9, True), (12, 4, True), (5, 1, False)])
+def test_each_tile_task_holds_exactly_its_tile(spark, n, partitions, shuffled):
     from pyspark.sql import functions as F
 
     g = tile_groups(partitions)
+    order = list(np.random.default_rng(n).permutation(g * g)) if shuffled else list(range(g * g))
     rows = spark.createDataFrame([(f"s{x:02d}",) for x in range(n)], "seq_id string")
-    tiled = tile_sequences(rows, g).withColumn("task", F.spark_partition_id()).toPandas()
-    assert tiled.groupby("task").tile.unique().map(list).to_dict() == {t: [t] for t in sorted(tiled.task.unique())}
-    assert sorted(tiled.task.unique()) == sorted(tiled.tile.unique()) and tiled.tile.max() < g * g
+    tiled = tile_sequences(rows, g, order if shuffled else None).withColumn("task", F.spark_partition_id()).toPandas()
+    # Partition p holds tile order[p] and nothing else.
+    assert tiled.groupby("task").tile.unique().map(list).to_dict() == {p: [order[p]] for p in sorted(tiled.task.unique())}
+    assert tiled.tile.max() < g * g
     for seq_id, mine in tiled.groupby("seq_id"):
         r = int(mine.grp.iloc[0])  # in tiles r * g + c and c * g + r, once each
+        assert r == group_of(seq_id, g)
         assert sorted(mine.tile) == sorted({r * g + c for c in range(g)} | {c * g + r for c in range(g)})
+
+
+def test_an_order_that_misses_a_tile_is_refused(spark):
+    rows = spark.createDataFrame([("s0",)], "seq_id string")
+    with pytest.raises(ValueError, match="every tile"):
+        tile_sequences(rows, 2, [0, 1, 2, 2])
+
+
+def test_the_driver_groups_ids_as_spark_does(spark):
+    # Ids of every kind the library may hold: ASCII paths, non-ASCII letters, the empty string.
+    rng = np.random.default_rng(11)
+    alphabet = list("abcXYZ09_-/. ") + ["é", "ß", "日", "本", "😀", "Ω"]
+    ids = ["", "dataset-2_run_exhausted_024", "subjects/01/01_01"]
+    ids += ["".join(rng.choice(alphabet, int(rng.integers(1, 30)))) for _ in range(400)]
+    rows = spark.createDataFrame([(s,) for s in ids], "seq_id string")
+    for g in (1, 2, 3, 4, 7):
+        got = {r.seq_id: r.grp for r in rows.select("seq_id", sequence_group(g).alias("grp")).collect()}
+        assert got == {s: group_of(s, g) for s in ids}
+    assert len({group_of(s, 4) for s in ids}) == 4
+
+
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(0, 30), groups=st.integers(1, 4), incremental=st.booleans())
+@settings(max_examples=80, deadline=None)
+def test_tile_order_ranks_tiles_by_their_pairs_frame_products(seed, n, groups, incremental):
+    # Lengths drawn from a few values, so that tiles tie and the tie-break shows.
+    rng = np.random.default_rng(seed)
+    frames = {f"s{int(x)}": int(rng.choice([1, 2, 60, 500])) for x in rng.choice(10**6, n, replace=False)}
+    new = {s for s in frames if rng.random() < 0.3} if incremental else None
+    got = tile_order(frames, groups, new)
+    assert got == naive_tile_order(frames, groups, lambda s: group_of(s, groups), new)
 
 
 def test_a_run_joining_few_pairs_wants_fewer_tiles_but_two_per_core():

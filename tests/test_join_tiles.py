@@ -4,13 +4,14 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+import pytest
 import pyarrow.parquet as pq
 
 from pyspark.sql import Row
 
 from jobs.pipeline.grid_join import SEQUENCE_CELLS
 from jobs.pipeline.join_pairs import join_tiles
-from jobs.pipeline.tiles import tile_groups
+from jobs.pipeline.tiles import group_of, tile_groups
 from jobs.results_folder.schemas import SEQUENCES, column_names
 from jobs.pipeline.tables import append
 
@@ -29,7 +30,8 @@ def sequences_rows(features: dict) -> list[tuple]:
     return rows
 
 
-def test_each_join_task_gets_exactly_one_tile(spark, tmp_path):
+@pytest.mark.parametrize("reorder", [False, True])
+def test_each_join_task_gets_exactly_one_tile(spark, tmp_path, reorder):
     from pyspark.sql import functions as F
 
     # 12 jittered copies of one walk in one grid cell: every pair is a candidate, passes the
@@ -43,8 +45,11 @@ def test_each_join_task_gets_exactly_one_tile(spark, tmp_path):
     pairs = list(itertools.combinations(sorted(features), 2))
     g = tile_groups(4)
     cells = spark.createDataFrame([(s, 1, ["0,0"]) for s in features], SEQUENCE_CELLS)
-    found, counts = join_tiles(cells, str(out), 0.25, 20, 0.1, "flood", g, {"r0"}, "r1")
-    group = {r.seq_id: r.grp for r in cells.select("seq_id", F.pmod(F.hash("seq_id"), F.lit(g)).alias("grp")).collect()}
+    order = list(range(g * g))[::-1] if reorder else None  # partition p holds tile order[p]
+    found, counts = join_tiles(cells, str(out), 0.25, 20, 0.1, "flood", g, {"r0"}, "r1", order=order)
+    # Tile of each pair, and the task that holds it.
+    group = {s: group_of(s, g) for s in features}
+    task_of = {t: (order.index(t) if reorder else t) for t in range(g * g)}
     # Each task's connections are in the file it wrote (not committed here: read as plain Parquet).
     written = found.select(F.spark_partition_id().alias("task"), "path", "rows").collect()
     rows = []
@@ -55,11 +60,11 @@ def test_each_join_task_gets_exactly_one_tile(spark, tmp_path):
                  for a, b in zip(table.column("seq_a").to_pylist(), table.column("seq_b").to_pylist())]
     assert found.rdd.getNumPartitions() == g * g
     assert sorted({(r.seq_a, r.seq_b) for r in rows}) == pairs
-    assert all(r.task == group[r.seq_a] * g + group[r.seq_b] for r in rows)
+    assert all(r.task == task_of[group[r.seq_a] * g + group[r.seq_b]] for r in rows)
     # Each task counts the candidates and pairs of its own tile, once, even when it runs again.
     tile_pairs = {t: sum(1 for a, b in pairs if group[a] * g + group[b] == t) for t in range(g * g)}
-    tile_rows = {t: sum(1 for r in rows if r.task == t) for t in range(g * g)}
-    expected = {t: {"grid": n, "passed": n, "refined": n, "connectable": n, "connections": tile_rows[t]}
+    tile_rows = {t: sum(1 for r in rows if r.task == task_of[t]) for t in range(g * g)}
+    expected = {task_of[t]: {"grid": n, "passed": n, "refined": n, "connectable": n, "connections": tile_rows[t]}
                 for t, n in tile_pairs.items()}
     assert counts.per_task() == expected
     assert found.count() == len(written) and counts.per_task() == expected  # the tasks ran again

@@ -92,7 +92,7 @@ class TileCounts:
 
 
 def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str, groups: int, runs,
-               run_id: str, only_new: bool = False, family_tolerance: int = 30):
+               run_id: str, only_new: bool = False, family_tolerance: int = 30, order=None):
     """Enumerate, pre-test and join every grid candidate pair, one task per tile.
 
     Parameters
@@ -117,6 +117,8 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
     family_tolerance : int
         Frames two connections' lines may be apart in one family
         (:func:`wtsj_core.family_tolerance` of the library frame rate).
+    order : sequence of int, optional
+        The tiles in the order their tasks should start (:func:`jobs.pipeline.tiles.tile_order`).
 
     Returns
     -------
@@ -177,7 +179,7 @@ def join_tiles(cells_df, out: str, eps: float, l: int, delta: float, method: str
                 yield pa.RecordBatch.from_pylist([dict(zip(_FILE_COLUMNS, row))], schema=_FILE_SCHEMA)
         counts.add({"grid": grid_pairs, **found.counts()})
 
-    return tile_sequences(cells_df, groups).mapInArrow(join_tile, TASK_FILES), counts
+    return tile_sequences(cells_df, groups, order).mapInArrow(join_tile, TASK_FILES), counts
 
 
 CONNECTIONS_SCHEMA = arrow_schema(CONNECTIONS)

@@ -519,7 +519,7 @@ def _join_step(run: _Run, library: _Library, cells, partitions: int) -> None:
     # survivors; the tasks write the connections' files, which one commit appends, and the counts
     # come back through the tasks' accumulator.
     from .join_pairs import CONNECTIONS_SCHEMA, join_tiles
-    from .tiles import tile_groups, tiles_for_share
+    from .tiles import tile_groups, tile_order, tiles_for_share
 
     j = run.config.join
     with run.stage(JOIN_STAGE) as stage:
@@ -528,9 +528,11 @@ def _join_step(run: _Run, library: _Library, cells, partitions: int) -> None:
         share = run.summary.pairs_considered / max(1, n * (n - 1) // 2)
         tiles = tiles_for_share(partitions, share, run.spark.sparkContext.defaultParallelism)
         groups = tile_groups(tiles, n)
+        # The costliest tiles first, so the stage's last tasks are short ones.
+        order = tile_order(library.frames, groups, library.new_ids if incremental else None)
         files, counts = join_tiles(cells, run.out, j.eps, j.l, j.delta, j.method, groups, library.valid_runs,
                                    run.run_id, only_new=incremental,
-                                   family_tolerance=family_tolerance(run.config.ingest.frame_rate))
+                                   family_tolerance=family_tolerance(run.config.ingest.frame_rate), order=order)
         # The tasks write the connections' data files; one commit makes them the run's append.
         run.passed("before-append:connections")
         files = [tuple(row) for row in files.collect()]

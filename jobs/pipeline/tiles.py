@@ -1,14 +1,20 @@
 """Tiles of the all-pairs square: one task per pair of sequence groups, nothing gathered on the driver.
 
-Each sequence falls in group ``pmod(hash(seq_id), g)``. The pair ``(a, b)``, ``a < b``, belongs to
-tile ``group(a) * g + group(b)``, so every pair lies in exactly one of the ``g * g`` tiles. A tile
-task receives the rows of its two groups (:func:`tile_sequences` sends each sequence to the
-``2 g - 1`` tiles it takes part in) and enumerates its pairs itself (:func:`tile_sides`), so no
-list of pairs ever exists outside the task that tests them.
+Each sequence falls in group ``crc32(seq_id) mod g`` (:func:`group_of`, the standard CRC-32 of
+the id's UTF-8 bytes, which the driver computes as Spark does). The pair ``(a, b)``, ``a < b``,
+belongs to tile ``group(a) * g + group(b)``, so every pair lies in exactly one of the ``g * g``
+tiles. A tile task receives the rows of its two groups (:func:`tile_sequences` sends each sequence
+to the ``2 g - 1`` tiles it takes part in) and enumerates its pairs itself (:func:`tile_sides`), so
+no list of pairs ever exists outside the task that tests them.
+
+Spark starts a stage's tasks in partition order, and a stage ends with its longest last task. The
+tiles can therefore go to the partitions in the order of their estimated cost, largest first
+(:func:`tile_order`), so the short tiles fill the end of the stage.
 """
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 import pandas as pd
@@ -74,10 +80,73 @@ def tiles_for_share(partitions: int, share: float, cores: int) -> int:
 
 
 def sequence_group(groups: int):
-    """The group of a row's ``seq_id`` as a column: ``pmod(hash(seq_id), g)``."""
+    """The group of a row's ``seq_id`` as a column: ``pmod(crc32(seq_id), g)``, as :func:`group_of`."""
     from pyspark.sql import functions as F
 
-    return F.pmod(F.hash("seq_id"), F.lit(groups))
+    return F.pmod(F.crc32(F.col("seq_id").cast("binary")), F.lit(groups))
+
+
+def group_of(seq_id: str, groups: int) -> int:
+    """The group :func:`sequence_group` gives ``seq_id``, computed without Spark.
+
+    Parameters
+    ----------
+    seq_id : str
+        A sequence id.
+    groups : int
+        Sequence groups g per side.
+
+    Returns
+    -------
+    int
+        ``crc32(utf-8 bytes of seq_id) mod g``.
+    """
+    return zlib.crc32(seq_id.encode("utf-8")) % int(groups)
+
+
+def tile_order(frames: dict, groups: int, new_ids=None) -> list[int]:
+    """The tiles by estimated cost, largest first: the order their tasks should start in.
+
+    A pair's join costs about the product of its two lengths, so a tile's cost is estimated as
+    the sum of that product over the tile's pairs (those with a new sequence, for an incremental
+    run). Over the ids in sorted order, a running sum of frames per group gives each sequence's
+    products with the sequences before it, tile by tile: ``n * g`` work, no pair enumerated.
+
+    Parameters
+    ----------
+    frames : dict
+        ``seq_id -> frames`` of every current sequence.
+    groups : int
+        Sequence groups g per side.
+    new_ids : collection of str, optional
+        The new sequences of an incremental run (only pairs with one of them are joined).
+
+    Returns
+    -------
+    list of int
+        Every tile ``0 .. g * g - 1`` once, by estimated cost descending, ties by tile id.
+    """
+    g = int(groups)
+    ids = sorted(frames)
+    grp = np.array([group_of(seq_id, g) for seq_id in ids], dtype=np.int64)
+    n = np.array([float(frames[seq_id]) for seq_id in ids])
+    cost = _tile_products(grp, n, g)
+    if new_ids is not None:
+        new = set(new_ids)
+        old = np.array([seq_id not in new for seq_id in ids], dtype=bool)
+        cost -= _tile_products(grp[old], n[old], g)  # the pairs of two old sequences are not joined
+    flat = cost.ravel()
+    return sorted(range(g * g), key=lambda t: (-flat[t], t))
+
+
+def _tile_products(grp: np.ndarray, n: np.ndarray, g: int) -> np.ndarray:
+    # cost[r, c]: the sum of n[a] * n[b] over a < b (positions in id order), grp[a] = r, grp[b] = c.
+    weights = np.zeros((len(n), g))
+    weights[np.arange(len(n)), grp] = n
+    before = np.cumsum(weights, axis=0) - weights  # per group, the frames of the ids before each one
+    cost = np.zeros((g, g))
+    np.add.at(cost.T, grp, before * n[:, None])
+    return cost
 
 
 def partition_keys(spark, n: int) -> list[int]:
@@ -107,8 +176,8 @@ def partition_keys(spark, n: int) -> list[int]:
     return [keys[t] for t in range(n)]
 
 
-def tile_sequences(seq_df, groups: int):
-    """Send each sequence row to every tile it takes part in, partition ``t`` holding tile ``t``.
+def tile_sequences(seq_df, groups: int, order=None):
+    """Send each sequence row to every tile it takes part in, partition ``p`` holding tile ``order[p]``.
 
     Repartitioning by the tile id itself would hash it once more, so several tiles could share a
     task while others stay empty; each tile is instead given a key that Spark's hash sends to the
@@ -120,6 +189,9 @@ def tile_sequences(seq_df, groups: int):
         One row per sequence, with a ``seq_id`` column.
     groups : int
         Sequence groups g per side (:func:`tile_groups`).
+    order : sequence of int, optional
+        Every tile once, in the order of their partitions (:func:`tile_order`); by default
+        partition ``t`` holds tile ``t``.
 
     Returns
     -------
@@ -130,11 +202,16 @@ def tile_sequences(seq_df, groups: int):
     from pyspark.sql import functions as F
 
     g = int(groups)
+    order = list(range(g * g)) if order is None else [int(t) for t in order]
+    if sorted(order) != list(range(g * g)):
+        raise ValueError(f"order must hold every tile 0 .. {g * g - 1} once")
     grp = sequence_group(g)
     others = F.sequence(F.lit(0), F.lit(g - 1))
     tiles = F.array_distinct(F.concat(F.transform(others, lambda c: (grp * g + c).cast("int")),
                                       F.transform(others, lambda c: (c * g + grp).cast("int"))))
-    keys = F.array(*[F.lit(k) for k in partition_keys(seq_df.sparkSession, g * g)])
+    partition_of = {tile: p for p, tile in enumerate(order)}
+    by_partition = partition_keys(seq_df.sparkSession, g * g)
+    keys = F.array(*[F.lit(by_partition[partition_of[t]]) for t in range(g * g)])
     exploded = seq_df.withColumn("grp", grp.cast("int")).withColumn("tile", F.explode(tiles))
     return exploded.repartition(g * g, F.element_at(keys, F.col("tile") + 1).cast("long"))
 
