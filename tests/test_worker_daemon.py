@@ -148,12 +148,18 @@ def test_workers_fork_from_it_with_the_libraries_loaded(spark):
 
         with open(f"/proc/{os.getppid()}/cmdline", "rb") as handle:
             parent = handle.read().replace(b"\0", b" ").decode()
+        import gc
+
+        # The daemon's objects are frozen, and outnumber what the worker made since the fork.
+        frozen, tracked = gc.get_freeze_count(), len(gc.get_objects())
         for _ in batches:
             yield pd.DataFrame({"parent": [parent], "pyspark": [pyspark.__file__], "loaded": [loaded],
-                                "dead": [" ".join(dead)], "jars": [len(jars_on_path)]})
+                                "dead": [" ".join(dead)], "jars": [len(jars_on_path)], "frozen": [frozen],
+                                "tracked": [tracked]})
 
-    row = spark.range(1).mapInPandas(report, "parent string, pyspark string, loaded boolean, dead string, jars int"
-                                     ).collect()[0]
+    row = spark.range(1).mapInPandas(report, "parent string, pyspark string, loaded boolean, dead string, jars int, "
+                                     "frozen long, tracked long").collect()[0]
+    assert row.frozen > 2 * row.tracked > 0
     assert f"-m {MODULE} " in row.parent + " "
     assert "pyspark.zip" not in row.pyspark
     assert row.loaded

@@ -17,6 +17,9 @@ one worker from it per concurrent task. Two costs come with that on every run:
 - Each new worker imports pandas, pyarrow, numba and the core, and its first compiled call sets
   numba's code generator up (about 1.3 s of CPU per worker). This daemon does that once, and
   every worker forks with it done.
+- PySpark's daemon loop runs ``gc.collect()`` in a worker after each task: a full collection over
+  the 170,000 objects those imports hold, about 65 ms a task. This daemon freezes them
+  (``gc.freeze()``) before it forks, so collections pass over them: about 1 ms.
 
 Then it runs PySpark's own daemon loop. Spark starts it as
 ``python -m jobs.runtime.worker_daemon pyspark.worker`` when ``spark.python.daemon.module`` names
@@ -26,6 +29,7 @@ interpreter).
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import sys
 import zipimport
@@ -205,6 +209,8 @@ def main() -> None:
     except Exception as exc:  # noqa: BLE001 - the daemon must start whatever the warm-up met
         print(f"worker daemon: warm-up skipped: {exc!r}", file=sys.stderr, flush=True)
     from pyspark import daemon
+
+    gc.freeze()  # what the workers inherit lives as long as they do: no collection need visit it
 
     daemon.manager()
 
