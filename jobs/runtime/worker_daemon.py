@@ -1,7 +1,7 @@
 """PySpark's Python worker daemon, started with its imports done once instead of in every worker.
 
 Spark starts the daemon (``python -m pyspark.daemon``) at a session's first Python task and forks
-one worker from it per concurrent task. Two costs come with that on every run:
+one worker from it per concurrent task. These costs come with that on every run:
 
 - Spark puts ``pyspark.zip`` first on the daemon's path. A zip holds no compiled bytecode, so the
   daemon compiles PySpark's sources (about a second) each time. When the installed ``pyspark``
