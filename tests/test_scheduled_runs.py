@@ -268,6 +268,14 @@ def _wait_for(path, procs, seconds=300):
         time.sleep(0.1)
 
 
+def _wait_for_text(path, text, procs, seconds=120):
+    deadline = time.monotonic() + seconds
+    while text not in path.read_text(encoding="utf-8", errors="replace"):
+        assert time.monotonic() < deadline, f"{path.name} never said {text!r}"
+        assert all(p.poll() is None for p in procs), f"a process ended before {path.name} said {text!r}"
+        time.sleep(0.1)
+
+
 def _kill(proc):
     try:
         os.killpg(proc.pid, signal.SIGKILL)
@@ -312,7 +320,9 @@ def test_kill_9_in_the_middle_of_appends_leaves_nothing_visible(spark, tmp_path)
 
 def test_overlapping_runs_on_one_folder_never_hurt_each_other(spark, tmp_path):
     # A works; B starts meanwhile and is refused at once (exit 75, one line); C starts meanwhile
-    # with --wait and runs when A is done (nothing new). The end equals one clean run.
+    # with --wait and runs when A is done (nothing new). The end equals one clean run. A is paused
+    # (SIGSTOP, so it stays alive and holds its lease) until B and C have met its lease: a fast A
+    # would otherwise end before C got to look.
     lib, out = tmp_path / "lib", tmp_path / "out"
     write_walks(lib, ["o_a", "o_b", "o_c", "o_d"], seed=61)
     cmd = ["-m", "jobs.cli", "all-pairs", "--library", str(lib), "--out", str(out), "--master", "local[1]"]
@@ -320,10 +330,13 @@ def test_overlapping_runs_on_one_folder_never_hurt_each_other(spark, tmp_path):
     a = _start(cmd, logs["A"])
     try:
         _wait_for(out / "_lease.json", [a])
+        os.killpg(a.pid, signal.SIGSTOP)
         b = _start(cmd, logs["B"])
         c = _start(cmd + ["--wait", "600"], logs["C"])
         assert b.wait(timeout=120) == 75
-        assert a.poll() is None, "A ended before B was refused: the overlap was not tested"
+        _wait_for_text(tmp_path / "C.log", "waiting", [c])
+        assert a.poll() is None, "A ended before B and C met its lease: the overlap was not tested"
+        os.killpg(a.pid, signal.SIGCONT)
         assert a.wait(timeout=600) == 0 and c.wait(timeout=600) == 0
     finally:
         for proc in [a] + [p for p in locals().values() if isinstance(p, subprocess.Popen)]:
