@@ -593,3 +593,22 @@ def naive_tile_order(frames, groups, group, new_ids=None):
                 continue
             cost[group(a) * groups + group(b)] += frames[a] * frames[b]
     return sorted(range(groups * groups), key=lambda t: (-cost[t], t))
+
+
+def naive_blocks_belong(P, start, end, ref, delta):
+    """Whether blocks tile ``P`` in order and every frame lies within ``delta`` of its reference.
+
+    Distances are squared and summed in float64 feature by feature (:func:`naive_squared_distance`),
+    frame by frame.
+    """
+    if len(start) == 0 or not (len(start) == len(end) == len(ref)):
+        return False
+    expected_start = 0
+    for s, e, r in zip(start, end, ref):
+        if s != expected_start or not s <= r <= e:
+            return False
+        expected_start = e + 1
+    if expected_start != len(P):
+        return False
+    return all(naive_squared_distance(P, P, i, r) <= delta * delta
+               for s, e, r in zip(start, end, ref) for i in range(s, e + 1))

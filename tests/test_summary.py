@@ -7,9 +7,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from wtsj_core import Summary, summarize
-from wtsj_core.summary import max_block_squared_distance, check_summary
+from wtsj_core.summary import check_summary, max_block_squared_distance, summaries_from_columns
 
-from .naive import naive_squared_distance, naive_summarize
+from .naive import naive_blocks_belong, naive_squared_distance, naive_summarize
 from .smooth import random_walk
 
 
@@ -101,3 +101,76 @@ def test_stored_blocks_are_checked_with_the_summing_order_of_summarize(P, delta)
     tight = Summary(s.start, s.end, s.ref_index, s.refs, float(np.sqrt(worst)) if worst > 0 else 1e-300, s.n_frames)
     if tight.delta * tight.delta >= worst:
         check_summary(tight, P, "P")
+
+
+_DAMAGE = ["none", "ref outside its block", "gap", "overlap", "short", "long", "delta at the worst frame",
+           "delta just below the worst frame", "no blocks"]
+
+
+@st.composite
+def stored_libraries(draw):
+    # A few stored sequences (float32 as the tables hold them, or float64), their blocks as the
+    # blocks table holds them, and at most one sequence's blocks damaged.
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    n = draw(st.integers(1, 5))
+    dim = draw(st.sampled_from([3, 30]))
+    dtype = draw(st.sampled_from([np.float32, np.float64]))
+    frames = [random_walk(rng, int(rng.integers(1, 120)), dim, 0.03).astype(dtype) for _ in range(n)]
+    delta = draw(st.sampled_from([0.02, 0.1]))
+    blocks = [[list(c) for c in (s.start, s.end, s.ref_index)]
+              for s in (summarize(P.astype(np.float64), delta) for P in frames)]
+    damage, victim = draw(st.sampled_from(_DAMAGE)), draw(st.integers(0, n - 1))
+    start, end, ref = blocks[victim]
+    k = int(rng.integers(0, len(start)))
+    if damage == "ref outside its block":  # with every frame near every other: only the rule refuses it
+        ref[k] = end[k] + 1 if rng.random() < 0.5 else start[k] - 1
+        delta = 1e3
+    elif damage == "gap" and len(start) > 1:
+        start[-1] += 1
+        ref[-1] = max(ref[-1], start[-1])
+    elif damage == "overlap" and len(start) > 1:
+        start[-1] -= 1
+    elif damage == "short":
+        end[-1] -= 1
+    elif damage == "long":
+        end[-1] += 1
+    elif damage == "no blocks":
+        del start[:], end[:], ref[:]
+    elif damage.startswith("delta"):
+        worst = max(naive_squared_distance(frames[victim], frames[victim], i, r)
+                    for s, e, r in zip(start, end, ref) for i in range(s, e + 1))
+        delta = float(np.sqrt(worst)) if worst > 0 else delta
+        if damage == "delta just below the worst frame" and worst > 0:
+            delta = float(np.nextafter(np.sqrt(worst), 0.0))
+    return frames, blocks, delta
+
+
+@given(stored_libraries())
+def test_stored_blocks_of_a_library_are_checked_as_each_sequence_alone(library):
+    # The library-wide check accepts exactly what the frame-by-frame reference accepts, names the
+    # first sequence it refuses, and rebuilds every summary summarize made.
+    frames, blocks, delta = library
+    names = [f"s{k}" for k in range(len(frames))]
+    columns = {key: np.array([v for b in blocks for v in b[c]], dtype=np.int64)
+               for c, key in enumerate(("start", "end", "ref_index"))}
+    bounds = np.r_[0, np.cumsum([len(b[0]) for b in blocks])]
+    belong = [naive_blocks_belong(P, *b, delta) for P, b in zip(frames, blocks)]
+    if not all(belong):
+        with pytest.raises(ValueError, match=f"summary of {names[belong.index(False)]}:"):
+            summaries_from_columns(columns, bounds, frames, delta, names)
+        return
+    made = summaries_from_columns(columns, bounds, frames, delta, names)
+    for P, (start, end, ref), s in zip(frames, blocks, made):
+        assert (s.start.tolist(), s.end.tolist(), s.ref_index.tolist(), s.n_frames) == (start, end, ref, len(P))
+        assert s.refs.dtype == np.float64 and np.array_equal(s.refs, P[ref].astype(np.float64))
+
+
+def test_library_check_reads_frames_of_several_widths_one_sequence_at_a_time():
+    rng = np.random.default_rng(9)
+    frames = [random_walk(rng, 50, 3, 0.02), random_walk(rng, 70, 5, 0.02).astype(np.float32)]
+    made = [summarize(P.astype(np.float64), 0.05) for P in frames]
+    columns = {key: np.concatenate([getattr(s, key) for s in made]) for key in ("start", "end", "ref_index")}
+    back = summaries_from_columns(columns, [0, made[0].n_blocks, made[0].n_blocks + made[1].n_blocks], frames, 0.05)
+    assert [b.refs.shape for b in back] == [(made[0].n_blocks, 3), (made[1].n_blocks, 5)]
+    with pytest.raises(ValueError, match="do not split"):
+        summaries_from_columns(columns, [0, made[0].n_blocks + 1, 2], frames, 0.05)

@@ -7,7 +7,7 @@ import numba
 import numpy as np
 
 from .matching import _squared_distance
-from .validation import check_delta, check_sequence
+from .validation import check_delta, check_frames, check_sequence
 
 
 @numba.njit(cache=True, nogil=True)
@@ -46,13 +46,13 @@ def max_block_squared_distance(P, starts, ends, refs) -> float:
     """The largest squared distance of a frame of ``P`` to its block's reference frame.
 
     Summed feature by feature in float64 as the matching rule sums it (the same additions in the
-    same order, so the same bits), in numpy: checking stored blocks starts no compiler, which
-    keeps an index load cheap.
+    same order, so the same bits), from float64 or float32 frames (each value widened first), in
+    numpy: checking stored blocks starts no compiler, which keeps an index load cheap.
 
     Parameters
     ----------
     P : numpy.ndarray
-        ``(m, d)`` float64 frames.
+        ``(m, d)`` float64 or float32 frames.
     starts, ends, refs : numpy.ndarray
         Each block's first and last frame and its reference frame (blocks tiling ``P``).
 
@@ -63,12 +63,28 @@ def max_block_squared_distance(P, starts, ends, refs) -> float:
     """
     if not len(P):
         return 0.0
-    squares = (P - P[np.repeat(refs, ends - starts + 1)]).T.copy()
-    squares *= squares
-    total = squares[0].copy()
-    for k in range(1, len(squares)):
-        total += squares[k]
-    return float(total.max())
+    ends, starts = np.asarray(ends, dtype=np.int64), np.asarray(starts, dtype=np.int64)
+    return float(_reference_distances(P, np.repeat(np.asarray(refs, dtype=np.int64), ends - starts + 1)).max())
+
+
+_CHUNK_FRAMES = 1 << 12  # frames per pass: a float64 buffer that stays in cache
+
+
+def _reference_distances(X, ref_of_frame) -> np.ndarray:
+    # Squared float64 distance of every frame X[i] to X[ref_of_frame[i]], summed feature by
+    # feature in order (the matching rule's bits), a chunk of frames at a time.
+    out = np.empty(len(X))
+    buffer = np.empty((X.shape[1], min(len(X), _CHUNK_FRAMES)))
+    for lo in range(0, len(X), _CHUNK_FRAMES):
+        hi = min(lo + _CHUNK_FRAMES, len(X))
+        diff = buffer[:, : hi - lo]  # (d, c): one feature's differences per contiguous row
+        np.subtract(X[lo:hi].T, X[ref_of_frame[lo:hi]].T, out=diff, dtype=np.float64)
+        np.multiply(diff, diff, out=diff)
+        total = out[lo:hi]
+        total[:] = diff[0]
+        for k in range(1, len(diff)):
+            total += diff[k]
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,7 +147,7 @@ class Summary:
         columns : dict
             ``start``, ``end``, ``ref_index`` columns (``ref`` is re-read from ``P`` exactly).
         P : array_like
-            The sequence the blocks were computed from.
+            The sequence the blocks were computed from (float32 frames are checked as they are).
         delta : float
             The radius they were computed with.
 
@@ -140,19 +156,78 @@ class Summary:
         Summary
             Validated as by :func:`check_summary`.
         """
-        P = check_sequence(P, "P")
-        ref_index = np.asarray(columns["ref_index"], dtype=np.int64)
-        if ref_index.size and (ref_index.min() < 0 or ref_index.max() >= len(P)):
-            raise ValueError("summary ref_index points outside the sequence")
-        summary = cls(
-            np.asarray(columns["start"], dtype=np.int64),
-            np.asarray(columns["end"], dtype=np.int64),
-            ref_index,
-            P[ref_index].copy(),
-            float(delta),
-            len(P),
-        )
-        return check_summary(summary, P, "P")
+        columns = {k: columns[k] for k in ("start", "end", "ref_index")}
+        return summaries_from_columns(columns, np.array([0, len(columns["start"])]), [P], delta)[0]
+
+
+def summaries_from_columns(columns: dict, bounds, frames, delta: float, names=None) -> list[Summary]:
+    """Rebuild the summaries of many sequences from their blocks' columns, checking each belongs.
+
+    The checks of :func:`check_summary` (blocks tile the sequence, every frame within ``delta`` of
+    its block's reference, summed as the matching rule sums), made for all sequences at once:
+    a library's index loads without a pass of Python per sequence.
+
+    Parameters
+    ----------
+    columns : dict
+        ``start``, ``end``, ``ref_index``: the blocks of every sequence, one sequence after the
+        other, each in block order (the ``ref`` column is not read: references are re-read from
+        the frames exactly).
+    bounds : array_like
+        ``(n + 1,)`` rows of sequence ``k`` are ``bounds[k]:bounds[k + 1]``.
+    frames : sequence of array_like
+        The ``n`` sequences' frames (float32 frames are checked as they are).
+    delta : float
+        The radius the blocks were computed with.
+    names : sequence of str, optional
+        The sequences' names for messages (default ``"P"``).
+
+    Returns
+    -------
+    list of Summary
+        One per sequence; its columns are views of shared arrays.
+
+    Raises
+    ------
+    ValueError
+        Naming the first sequence whose blocks do not belong to its frames, or bad frames.
+    """
+    delta = check_delta(delta)
+    names = ["P"] * len(frames) if names is None else list(names)
+    frames = [check_frames(P, name) for P, name in zip(frames, names)]
+    bounds = np.asarray(bounds, dtype=np.int64)
+    start, end, ref = (np.asarray(columns[k], dtype=np.int64).reshape(-1) for k in ("start", "end", "ref_index"))
+    counts = np.diff(bounds)
+    if not (len(bounds) == len(frames) + 1 and bounds[0] == 0 and bounds[-1] == len(start) == len(end) == len(ref)
+            and (counts >= 0).all()):
+        raise ValueError(f"block bounds {bounds.tolist()[:4]} do not split {len(start)} blocks into {len(frames)} sequences")
+    n_frames = np.array([len(P) for P in frames], dtype=np.int64)
+    first_frame = np.r_[0, np.cumsum(n_frames)]
+    seq_of_row = np.repeat(np.arange(len(frames)), np.maximum(counts, 0))
+    first_row = np.zeros(len(start), dtype=bool)
+    first_row[bounds[:-1][counts > 0]] = True
+    follows = np.r_[False, start[1:] == end[:-1] + 1]
+    row_ok = (start <= ref) & (ref <= end) & np.where(first_row, start == 0, follows)
+    last_ok = np.ones(len(frames), dtype=bool)
+    last_ok[counts > 0] = end[bounds[1:][counts > 0] - 1] == n_frames[counts > 0] - 1
+    seq_ok = (counts > 0) & last_ok
+    np.logical_and.at(seq_ok, seq_of_row, row_ok)
+    if not seq_ok.all():
+        k = int(np.flatnonzero(~seq_ok)[0])
+        raise ValueError(f"summary of {names[k]}: blocks do not tile {names[k]}'s {n_frames[k]} frames")
+    if len({P.shape[1] for P in frames}) > 1:  # one pass needs one width: a sequence at a time
+        return [summaries_from_columns({"start": start[a:b], "end": end[a:b], "ref_index": ref[a:b]}, [0, b - a],
+                                       [P], delta, [name])[0]
+                for a, b, P, name in zip(bounds[:-1], bounds[1:], frames, names)]
+    X = np.concatenate(frames) if len(frames) > 1 else frames[0]
+    global_ref = ref + first_frame[seq_of_row]
+    refs = X[global_ref].astype(np.float64)
+    far = np.flatnonzero(_reference_distances(X, np.repeat(global_ref, end - start + 1)) > delta * delta)
+    if len(far):
+        k = int(np.searchsorted(first_frame, far[0], side="right") - 1)
+        raise ValueError(f"summary of {names[k]}: a frame lies farther than delta from its block reference")
+    return [Summary(start[a:b], end[a:b], ref[a:b], refs[a:b], delta, int(m))
+            for a, b, m in zip(bounds[:-1], bounds[1:], n_frames)]
 
 
 def summarize(P, delta) -> Summary:
@@ -177,14 +252,14 @@ def summarize(P, delta) -> Summary:
 
 
 def check_summary(summary: Summary, P: np.ndarray, name: str) -> Summary:
-    """Check that ``summary`` describes the float64 sequence ``P``; raise ``ValueError`` if not.
+    """Check that ``summary`` describes the sequence ``P``; raise ``ValueError`` if not.
 
     Parameters
     ----------
     summary : Summary
         Blocks claimed to belong to ``P``.
     P : numpy.ndarray
-        Checked float64 frames.
+        Checked frames, float64 or float32 (see :func:`wtsj_core.validation.check_frames`).
     name : str
         Name for messages.
 

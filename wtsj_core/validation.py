@@ -49,6 +49,36 @@ def check_sequence(X, name: str) -> np.ndarray:
     return arr
 
 
+def check_frames(X, name: str) -> np.ndarray:
+    """Validate one time series as :func:`check_sequence` does, keeping float32 frames as float32.
+
+    Stored features are float32, and their float64 values are exactly the float32 ones, so a
+    reader that only needs to check or index them can skip the conversion (and its memory).
+
+    Parameters
+    ----------
+    X : array_like
+        Frames of the sequence, ``(length, d)``.
+    name : str
+        Name used in error messages.
+
+    Returns
+    -------
+    numpy.ndarray
+        C-contiguous ``(length, d)`` frames: float32 if ``X`` is float32, else float64.
+
+    Raises
+    ------
+    ValueError
+        As :func:`check_sequence`.
+    """
+    if isinstance(X, np.ndarray) and X.dtype == np.float32 and X.ndim == 2 and X.shape[0] and X.shape[1]:
+        arr = np.ascontiguousarray(X)
+        if np.isfinite(arr.reshape(-1)).all():
+            return arr
+    return check_sequence(X, name)  # float64, or the error that names the first bad frame
+
+
 def check_pair(P, Q) -> tuple[np.ndarray, np.ndarray]:
     """Validate two sequences and check that their frames have the same dimension.
 

@@ -38,11 +38,12 @@ import pandas as pd
 from jobs.results import (ROW_COLUMNS, QueryError, RunParams, finish_rows, library_versions, read_features,
                           read_table, resolve_run)
 from wtsj_core import Summary, join_trusted, summarize
+from wtsj_core.summary import summaries_from_columns
 from wtsj_core.block_pairs import block_threshold, cell_side, grid_pairs, grid_rows
 from wtsj_core.blockwise import matched_blocks_may_connect
 from wtsj_core.grid import cell_keys, fit_projection, sample_rows
 from wtsj_core.screened_distance import frames32
-from wtsj_core.validation import check_sequence
+from wtsj_core.validation import check_frames, check_sequence
 
 _THREADS = os.cpu_count() or 1
 
@@ -98,9 +99,10 @@ class BlockIndex:
         self.seq_ids = sorted(features)
         if set(summaries) != set(self.seq_ids):
             raise ValueError("features and summaries must cover the same sequences")
-        self._features = {s: check_sequence(features[s], s) for s in self.seq_ids}  # joined unchecked later
+        # Checked once, here; stored float32 features stay float32 until a query joins them.
+        self._features = {s: check_frames(features[s], s) for s in self.seq_ids}
         self._summaries = {s: summaries[s] for s in self.seq_ids}
-        self._screens: dict = {}  # seq_id -> frames32, made on first use
+        self._frames: dict = {}  # seq_id -> (float64 frames, frames32), made on first use
         projection = np.ascontiguousarray(projection, dtype=np.float64)
         dims = {f.shape[1] for f in self._features.values()}
         if len(dims) > 1:
@@ -137,12 +139,16 @@ class BlockIndex:
         if params.projection is None:
             raise QueryError(f"run {params.run_id} in {out} stored no grid projection")
         versions = library_versions(out, params)
-        features = read_features(out, versions=versions, runs=params.state.done_runs)
-        features = {s: check_sequence(f, s) for s, f in features.items()}  # float64 once, for both uses
+        runs = params.state.done_runs
+        with ThreadPoolExecutor(max_workers=1) as pool:  # the two reads release the GIL: both at once
+            blocks = pool.submit(_read_blocks, out, versions, runs, params.delta)
+            features = read_features(out, versions=versions, runs=runs)
+            blocks = blocks.result()
+        features = {s: check_frames(f, s) for s, f in features.items()}  # a bad frame named as such
         missing = sorted(set(versions) - set(features))
         if missing:
             raise QueryError(f"{out}: sequences table lacks joined sequences {missing[:3]}")
-        summaries = _read_summaries(out, features, versions, params.state.done_runs, params.delta)
+        summaries = _summaries_of(out, blocks, features, params.delta)
         return cls(features, summaries, params.projection, params)
 
     @classmethod
@@ -254,11 +260,13 @@ class BlockIndex:
         stats.seconds["filter"] += perf_counter() - t1
         return survivors
 
-    def _frames32(self, seq_id: str):
-        # Made on a sequence's first join and kept (a lost race only makes it twice).
-        made = self._screens.get(seq_id)
+    def _joined_frames(self, seq_id: str):
+        # float64 frames (exactly the stored float32 values) and their frames32, made on a
+        # sequence's first join and kept (a lost race only makes them twice).
+        made = self._frames.get(seq_id)
         if made is None:
-            made = self._screens[seq_id] = frames32(self._features[seq_id])
+            frames = np.ascontiguousarray(self._features[seq_id], dtype=np.float64)
+            made = self._frames[seq_id] = (frames, frames32(frames))
         return made
 
     def query_with_stats(self, features) -> tuple[pd.DataFrame, QueryStats]:
@@ -290,8 +298,9 @@ class BlockIndex:
         p32 = frames32(P)
 
         def join(seq_id):
-            return join_trusted(P, self._features[seq_id], sP, self._summaries[seq_id], self.params.eps,
-                                self.params.l, method=self.params.method, frames32=(p32, self._frames32(seq_id)))[0]
+            Q, q32 = self._joined_frames(seq_id)
+            return join_trusted(P, Q, sP, self._summaries[seq_id], self.params.eps, self.params.l,
+                                method=self.params.method, frames32=(p32, q32))[0]
 
         # The core's kernels release the GIL, so candidates join on every core.
         with ThreadPoolExecutor(max_workers=min(_THREADS, max(1, len(survivors)))) as pool:
@@ -323,27 +332,32 @@ class BlockIndex:
         return self.query_with_stats(features)[0]
 
 
-def _read_summaries(out, features: dict, versions: dict, runs, delta: float) -> dict:
+def _read_blocks(out, versions: dict, runs, delta: float) -> pd.DataFrame:
+    # The current blocks of the joined sequences, sorted by sequence and block.
     blocks = read_table(out, "blocks", columns=["seq_id", "version", "block_idx", "start", "end", "ref_index"],
-                        filters=[("delta", "=", delta), ("seq_id", "in", sorted(features)),
-                                 ("run_id", "in", sorted(runs))])
+                        filters=[("delta", "=", delta), ("run_id", "in", sorted(runs))])
     blocks = blocks[blocks.version.to_numpy() == blocks.seq_id.map(versions).to_numpy()]
-    blocks = blocks.drop_duplicates(["seq_id", "block_idx"]).sort_values(["seq_id", "block_idx"], kind="stable")
+    return blocks.drop_duplicates(["seq_id", "block_idx"]).sort_values(["seq_id", "block_idx"], kind="stable")
+
+
+def _summaries_of(out, blocks: pd.DataFrame, features: dict, delta: float) -> dict:
+    # Every sequence's Summary from its sorted blocks, checked against its features at once.
     # One slice of the sorted columns per sequence (grouping in pandas costs more than the rest).
     seq = blocks.seq_id.to_numpy(dtype=object)
     first = np.flatnonzero(np.r_[True, seq[1:] != seq[:-1]]) if len(seq) else np.zeros(0, dtype=np.int64)
     bounds = np.r_[first, len(seq)]
-    block_idx, columns = blocks.block_idx.to_numpy(), {name: blocks[name].to_numpy() for name in ("start", "end",
-                                                                                                   "ref_index")}
-    summaries = {}
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        seq_id = seq[a]
-        if not np.array_equal(block_idx[a:b], np.arange(b - a)):
-            raise QueryError(f"{out}: blocks of {seq_id} (delta {delta:g}) are not numbered 0..{b - a - 1}")
-        try:
-            summaries[seq_id] = Summary.from_columns({k: v[a:b] for k, v in columns.items()}, features[seq_id], delta)
-        except ValueError as exc:
-            raise QueryError(f"{out}: blocks of {seq_id} do not fit its features: {exc}") from None
+    block_idx = blocks.block_idx.to_numpy()
+    ids = [seq[a] for a in bounds[:-1]]
+    numbered = block_idx == np.arange(len(block_idx)) - np.repeat(bounds[:-1], np.diff(bounds))
+    if not numbered.all():
+        bad = ids[int(np.searchsorted(bounds, np.flatnonzero(~numbered)[0], side="right") - 1)]
+        raise QueryError(f"{out}: blocks of {bad} (delta {delta:g}) are not numbered 0, 1, ...")
+    columns = {name: blocks[name].to_numpy() for name in ("start", "end", "ref_index")}
+    try:
+        made = summaries_from_columns(columns, bounds, [features[s] for s in ids], delta, ids)
+    except ValueError as exc:
+        raise QueryError(f"{out}: blocks do not fit their features: {exc}") from None
+    summaries = dict(zip(ids, made))
     missing = sorted(set(features) - set(summaries))
     if missing:
         raise QueryError(f"{out}: blocks table lacks sequences {missing[:3]} for delta {delta:g}")
