@@ -221,3 +221,25 @@ def test_world_frames_equal_the_frame_by_frame_definition(tmp_path_factory, join
     np.testing.assert_allclose(rotations, expected_rotations, rtol=0, atol=1e-12)
     np.testing.assert_allclose(positions, expected_positions, rtol=0, atol=1e-9)
     assert np.array_equal(read_bvh(path).positions, positions)
+
+
+def test_files_of_one_hierarchy_share_its_parse_and_keep_their_own_motion(tmp_path):
+    # The hierarchy is parsed once per distinct text up to MOTION: a second file with the same
+    # text reuses it (its frames read on their own), one OFFSET changed is a rig of its own, and
+    # a reused hierarchy still has its file's errors reported.
+    from wtsj_core.mocap.bvh import read_bvh_channels
+
+    first = read_bvh(_write(tmp_path, TINY_BVH, "a.bvh"))
+    moved = TINY_BVH.replace("0 0 0 90 0 90 0 0 0", "0 0 0 0 0 0 0 90 0")
+    second = read_bvh(_write(tmp_path, moved, "b.bvh"))
+    np.testing.assert_allclose(second.positions[2], np.array(TINY_POSITIONS[1]) - (1, 2, 3), atol=1e-12)
+    np.testing.assert_allclose(first.positions, np.array(TINY_POSITIONS, dtype=float), atol=1e-12)
+    assert read_bvh_channels(tmp_path / "a.bvh").rig is read_bvh_channels(tmp_path / "b.bvh").rig
+    longer = read_bvh(_write(tmp_path, TINY_BVH.replace("OFFSET 0 1 0", "OFFSET 0 3 0"), "c.bvh"))
+    np.testing.assert_allclose(longer.positions[0], [(0, 0, 0), (0, 3, 0), (0, 3, 2)], atol=1e-12)
+    np.testing.assert_allclose(longer.rest_positions[1], (0, 3, 0))
+    rig = read_bvh_channels(tmp_path / "a.bvh").rig
+    with pytest.raises(ValueError):
+        rig.joints[1].offset[1] = 5.0  # shared: read-only
+    error = _error(tmp_path, TINY_BVH.replace("1 2 3 0 0 0 0 90 0", "1 2 3 0 0 0 0 90"))
+    assert "wrong value count" in str(error)

@@ -15,6 +15,7 @@ named ``"<parent>_End"``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from os import PathLike
 
 import numba
@@ -118,12 +119,42 @@ def read_bvh_joint_names(path: str | PathLike[str]) -> tuple[str, ...]:
 
 def _read(path):
     lines = read_lines(path)
+    rig, motion_line = _rig_of(path, lines)
+    n_channels = sum(len(joint.channels) for joint in rig.joints)
+    values, frame_time, frame_lines = _parse_motion(path, lines, motion_line, n_channels)
+    return rig, values, frame_time, frame_lines
+
+
+_RIGS: dict = {}  # the lines up to MOTION -> (BvhRig, motion line); the files of a library share a few
+_RIGS_KEPT = 64
+
+
+def _rig_of(path, lines: list[str]) -> tuple["BvhRig", int]:
+    # The parse depends on the lines up to the MOTION line only, so a rig parsed once is reused
+    # for every file with the same lines (its offsets are read-only). Failures are not kept.
+    motion_line = _motion_line(lines)
+    key = tuple(lines[:motion_line]) if motion_line is not None else None
+    found = _RIGS.get(key) if key is not None else None
+    if found is not None:
+        return found
     parser = _HierarchyParser(path, lines)
     joints, motion_line = parser.parse()
-    n_channels = sum(len(joint.channels) for joint in joints)
-    values, frame_time, frame_lines = _parse_motion(path, lines, motion_line, n_channels)
-    header = tuple(lines[parser.tokens[0][0] - 1 : motion_line - 1])
-    return BvhRig(tuple(joints), header), values, frame_time, frame_lines
+    for joint in joints:
+        joint.offset.flags.writeable = False
+    found = BvhRig(tuple(joints), tuple(lines[parser.tokens[0][0] - 1 : motion_line - 1])), motion_line
+    if key is not None:
+        if len(_RIGS) >= _RIGS_KEPT:
+            _RIGS.pop(next(iter(_RIGS)))
+        _RIGS[key] = found
+    return found
+
+
+def _motion_line(lines: list[str]) -> int | None:
+    # The 1-based line where the hierarchy parser stops: the first whose first word is MOTION.
+    for number, line in enumerate(lines, start=1):
+        if "MOTION" in line and line.replace("{", " { ").replace("}", " } ").split()[:1] == ["MOTION"]:
+            return number
+    return None
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,6 +174,17 @@ class BvhRig:
     format = "bvh"
     suffix = ".bvh"
     length_scale = 1.0
+
+    @cached_property
+    def _layout(self) -> tuple:
+        # What forward kinematics reads of the hierarchy (see _channel_layout), made once per rig.
+        return _channel_layout(list(self.joints))
+
+    @cached_property
+    def _rest(self) -> np.ndarray:
+        rest = _rest_positions(list(self.joints))
+        rest.flags.writeable = False
+        return rest
 
     def signature(self) -> tuple:
         """Joint names, parents and channel names of every joint.
@@ -188,7 +230,7 @@ class BvhRig:
         rotations : ndarray, shape (n_frames, n_joints, 3, 3)
             The rotation applied to the joint's children's offsets.
         """
-        return _forward_kinematics(list(self.joints), values, keep_rotations=True)
+        return _forward_kinematics(self._layout, values, keep_rotations=True)
 
     def motion(self, values: np.ndarray, frame_rate: float, source: str = "", *,
                frame_lines: np.ndarray | None = None, length_scale: float = 1.0) -> Motion:
@@ -217,7 +259,7 @@ class BvhRig:
             If a joint position is not finite.
         """
         joints = list(self.joints)
-        positions = _forward_kinematics(joints, values) * length_scale
+        positions = _forward_kinematics(self._layout, values) * length_scale
         finite = np.isfinite(positions).all(axis=(1, 2))
         if not finite.all():
             frame = int(np.argmin(finite))
@@ -225,7 +267,7 @@ class BvhRig:
             raise MocapParseError(source or "<motion>", line, f"non-finite joint position in frame {frame}")
         return Motion(positions=positions, joint_names=tuple(joint.name for joint in joints),
                       parents=np.array([joint.parent for joint in joints], dtype=np.int64),
-                      frame_rate=float(frame_rate), rest_positions=_rest_positions(joints) * length_scale,
+                      frame_rate=float(frame_rate), rest_positions=self._rest * length_scale,
                       source=source, frame_lines=frame_lines)
 
     def write(self, path: str | PathLike[str], values: np.ndarray, frame_rate: float) -> None:
@@ -401,11 +443,11 @@ def _parse_motion(path, lines: list[str], motion_line: int, n_channels: int):
     return values.reshape(n_frames, n_channels), frame_time, frame_lines
 
 
-def _forward_kinematics(joints: list[_Joint], values: np.ndarray, keep_rotations: bool = False):
-    parents, offsets, positions_at, rotations_at, axes = _channel_layout(joints)
+def _forward_kinematics(layout: tuple, values: np.ndarray, keep_rotations: bool = False):
+    parents, offsets, positions_at, rotations_at, axes = layout
     n_frames = values.shape[0]
-    positions = np.empty((n_frames, len(joints), 3))
-    rotations = np.empty((n_frames, len(joints), 3, 3))
+    positions = np.empty((n_frames, len(parents), 3))
+    rotations = np.empty((n_frames, len(parents), 3, 3))
     _world_frames(np.ascontiguousarray(values, dtype=np.float64), parents, offsets, positions_at, rotations_at,
                   axes, positions, rotations)
     if keep_rotations:
