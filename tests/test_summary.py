@@ -174,3 +174,5 @@ def test_library_check_reads_frames_of_several_widths_one_sequence_at_a_time():
     assert [b.refs.shape for b in back] == [(made[0].n_blocks, 3), (made[1].n_blocks, 5)]
     with pytest.raises(ValueError, match="do not split"):
         summaries_from_columns(columns, [0, made[0].n_blocks + 1, 2], frames, 0.05)
+    empty = {key: np.zeros(0, dtype=np.int64) for key in ("start", "end", "ref_index")}
+    assert summaries_from_columns(empty, [0], [], 0.05) == []

@@ -200,7 +200,10 @@ def summaries_from_columns(columns: dict, bounds, frames, delta: float, names=No
     counts = np.diff(bounds)
     if not (len(bounds) == len(frames) + 1 and bounds[0] == 0 and bounds[-1] == len(start) == len(end) == len(ref)
             and (counts >= 0).all()):
-        raise ValueError(f"block bounds {bounds.tolist()[:4]} do not split {len(start)} blocks into {len(frames)} sequences")
+        raise ValueError(f"block bounds {bounds.tolist()[:4]} do not split {len(start)} blocks "
+                         f"into {len(frames)} sequences")
+    if not frames:
+        return []
     n_frames = np.array([len(P) for P in frames], dtype=np.int64)
     first_frame = np.r_[0, np.cumsum(n_frames)]
     seq_of_row = np.repeat(np.arange(len(frames)), np.maximum(counts, 0))
