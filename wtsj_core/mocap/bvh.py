@@ -111,7 +111,7 @@ def read_bvh_joint_names(path: str | PathLike[str]) -> tuple[str, ...]:
         for raw in handle:
             line = raw.decode("latin-1").rstrip("\r\n")
             lines.append(line)
-            if line.split()[:1] == ["MOTION"]:
+            if _words(line)[:1] == ["MOTION"]:
                 break
     joints, _ = _HierarchyParser(path, lines).parse()
     return tuple(joint.name for joint in joints)
@@ -150,11 +150,16 @@ def _rig_of(path, lines: list[str]) -> tuple["BvhRig", int]:
 
 
 def _motion_line(lines: list[str]) -> int | None:
-    # The 1-based line where the hierarchy parser stops: the first whose first word is MOTION.
+    # The 1-based line where the hierarchy ends: the first whose first word is MOTION.
     for number, line in enumerate(lines, start=1):
-        if "MOTION" in line and line.replace("{", " { ").replace("}", " } ").split()[:1] == ["MOTION"]:
+        if "MOTION" in line and _words(line)[:1] == ["MOTION"]:
             return number
     return None
+
+
+def _words(line: str) -> list[str]:
+    # A hierarchy line's tokens; braces are tokens of their own even when written against a word.
+    return line.replace("{", " { ").replace("}", " } ").split()
 
 
 @dataclass(frozen=True, eq=False)
@@ -297,14 +302,10 @@ class _HierarchyParser:
 
     def __init__(self, path, lines: list[str]) -> None:
         self.path = path
-        self.tokens: list[tuple[int, str]] = []
-        self.motion_line = None
-        for number, line in enumerate(lines, start=1):
-            words = line.replace("{", " { ").replace("}", " } ").split()
-            if words and words[0] == "MOTION":
-                self.motion_line = number
-                break
-            self.tokens.extend((number, word) for word in words)
+        self.motion_line = _motion_line(lines)
+        header = lines if self.motion_line is None else lines[: self.motion_line - 1]
+        self.tokens: list[tuple[int, str]] = [(number, word) for number, line in enumerate(header, start=1)
+                                              for word in _words(line)]
         self.position = 0
         self.joints: list[_Joint] = []
 
