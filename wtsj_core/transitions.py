@@ -109,12 +109,16 @@ def _family_roots(rows, tolerance):
         column_start[c + 1] += column_start[c]
     by_q = np.empty(k, dtype=np.int64)  # positions, each column's sorted by q_start
     q_of = np.empty(k, dtype=np.int64)
+    p0_of = np.empty(k, dtype=np.int64)  # p_start, p_end, q_end in that order: read in sequence below
+    p1_of = np.empty(k, dtype=np.int64)
+    q1_of = np.empty(k, dtype=np.int64)
     for c in range(n_columns):
         lo, hi = column_start[c], column_start[c + 1]
         inner = np.argsort(q0[lo:hi], kind="mergesort")
         for m in range(hi - lo):
-            by_q[lo + m] = lo + inner[m]
-            q_of[lo + m] = q0[lo + inner[m]]
+            t = lo + inner[m]
+            by_q[lo + m] = t
+            q_of[lo + m], p0_of[lo + m], p1_of[lo + m], q1_of[lo + m] = q0[t], p0[t], p1[t], q1[t]
     parent = np.arange(k)
     # jump[m] > m: every position from m up to jump[m] - 1 of a column's q_start order holds a row
     # of one component (unions only merge, so this stays true). A row of s's own component needs
@@ -149,6 +153,12 @@ def _family_roots(rows, tolerance):
             m = lo + np.searchsorted(q_of[lo:hi], low)
             while m < hi and q_of[m] <= high:
                 t = by_q[m]
+                t0, t1, t2, t3 = p0_of[m], p1_of[m], q_of[m], q1_of[m]
+                # The first line test, at p_start[t] (the common P range's first frame), comes
+                # before the component lookup: most candidates fail it.
+                if t <= s or t0 > r1 or not _line_gap_within(r0, r1, r2, r3, t0, t1, t2, t3, t0, tolerance):
+                    m += 1
+                    continue
                 b = _find(parent, t)
                 if b == a:
                     after = jump[m]
@@ -158,9 +168,7 @@ def _family_roots(rows, tolerance):
                     m = after
                     continue
                 m += 1
-                if t <= s or p0[t] > r1:
-                    continue
-                if _linked(r0, r1, r2, r3, p0[t], p1[t], q0[t], q1[t], tolerance):
+                if _linked(r0, r1, r2, r3, t0, t1, t2, t3, tolerance):
                     if a < b:
                         parent[b] = a
                     else:
