@@ -118,6 +118,16 @@ FEATURES: tuple[Feature, ...] = (
 FEATURE_NAMES: tuple[str, ...] = tuple(feature.name for feature in FEATURES)
 FEATURE_DIM: int = len(FEATURE_NAMES)  # features per frame of every library sequence
 
+# The body points the features read, and per family: its columns, the positions in _POINT_NAMES of
+# each of its features' points (one list per point slot), and its features' plane normals.
+_POINT_NAMES: tuple[str, ...] = tuple(dict.fromkeys(name for feature in FEATURES for name in feature.points))
+_FAMILIES = tuple(
+    (family, [k for k, f in enumerate(FEATURES) if f.family == family],
+     [[_POINT_NAMES.index(f.points[slot]) for f in FEATURES if f.family == family]
+      for slot in range(len(next(f for f in FEATURES if f.family == family).points))],
+     [f.normal for f in FEATURES if f.family == family])
+    for family in dict.fromkeys(feature.family for feature in FEATURES))
+
 
 def _unit_vectors(vectors: np.ndarray) -> np.ndarray:
     norms = np.linalg.norm(vectors, axis=-1, keepdims=True)
@@ -125,10 +135,15 @@ def _unit_vectors(vectors: np.ndarray) -> np.ndarray:
     return np.divide(vectors, norms, out=np.zeros_like(vectors), where=norms > 1e-12)
 
 
+def _dots(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    # Dot products over the last axis, by einsum (as the features were always summed).
+    return np.einsum("...j,...j->...", u, v)
+
+
 def _angles_deg(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     # atan2 form: accurate near 0 and 180 degrees, and 0 (not NaN) for a zero-length segment.
     cross = np.linalg.norm(np.cross(u, v), axis=-1)
-    return np.degrees(np.arctan2(cross, np.einsum("ij,ij->i", u, v)))
+    return np.degrees(np.arctan2(cross, _dots(u, v)))
 
 
 def _body_points(motion: Motion, indices: dict[str, int]) -> dict[str, np.ndarray]:
@@ -177,17 +192,20 @@ def raw_features(motion: Motion, *, joint_map: Mapping[str, str] | None = None,
     points = _body_points(motion, indices)
     directions = _body_directions(points)
     unit = body_unit(motion, indices)
-    columns = []
-    for feature in FEATURES:
-        p = [points[name] for name in feature.points]
-        if feature.family == "distance":
-            columns.append(np.linalg.norm(p[0] - p[1], axis=-1) / unit)
-        elif feature.family == "angle":
-            columns.append(_angles_deg(p[1] - p[0], p[3] - p[2]))
+    out = np.empty((motion.n_frames, len(FEATURES)))
+    # Each family in one vectorised pass over all its features: every value is the same
+    # expression of the same operands as feature by feature, so the bits are the same.
+    stacked = np.stack([points[name] for name in _POINT_NAMES], axis=1)  # (n_frames, points, 3)
+    for family, columns, slots, normals in _FAMILIES:
+        p = [stacked[:, slot] for slot in slots]
+        if family == "distance":
+            out[:, columns] = np.linalg.norm(p[0] - p[1], axis=-1) / unit
+        elif family == "angle":
+            out[:, columns] = _angles_deg(p[1] - p[0], p[3] - p[2])
         else:
-            normal = directions[feature.normal]
-            columns.append(np.einsum("ij,ij->i", p[0] - p[1], normal) / unit)
-    return np.stack(columns, axis=1) if columns else np.zeros((motion.n_frames, 0))
+            normal = np.stack([np.broadcast_to(directions[name], stacked[:, 0].shape) for name in normals], axis=1)
+            out[:, columns] = _dots(p[0] - p[1], normal) / unit
+    return out
 
 
 def normalize_features(raw: np.ndarray) -> np.ndarray:
