@@ -251,3 +251,18 @@ def test_connection_outside_the_sequences_is_refused():
         best_path(P, P, (0, 5, 0, 2), 0.1)
     with pytest.raises(ValueError, match="path is empty"):
         best_cut(P, P, np.zeros((0, 2)))
+
+
+def test_tied_rows_without_a_matching_path_rank_after_those_with_one():
+    # Rows that are not connections (no matching path joins their corners) get an infinite mean
+    # path cost, as best_path reports them, instead of failing the whole pair.
+    P = np.zeros((20, 1))
+    Q = np.zeros((20, 1))
+    Q[0:10] = 5.0  # frames 0..9 of Q match no frame of P: the first two boxes have no path
+    rows = np.array([[0, 9, 0, 9], [1, 10, 1, 10], [0, 9, 10, 19]])
+    families, chosen = pair_transitions(P, Q, rows, 0.5, tolerance=30)
+    reference = [naive_best_path(P, Q, r, 0.5) for r in rows]
+    assert [cost for _, cost in reference] == [np.inf, np.inf, 0.0]
+    assert families.tolist() == naive_families(rows, 30) == [0, 0, 0]
+    assert chosen.tolist() == naive_representatives(
+        rows, families.tolist(), lambda k: reference[k][1] / max(1, len(reference[k][0]))) == [False, False, True]

@@ -315,10 +315,11 @@ def _inside(rows: np.ndarray, m: int, n: int) -> np.ndarray:
 
 @numba.njit(cache=True, nogil=True)
 def _mean_path_costs(P, Q, rows, members, eps2, out):
-    # out[k] = best path cost / path length of rows[k] for k in members (best_path's, in one call).
+    # out[k] = best path cost / path length of rows[k] for k in members (best_path's, in one call);
+    # inf where no matching path joins the corners (rows that are not connections).
     for k in members:
         path, cost = _best_path(P, Q, rows[k, 0], rows[k, 1], rows[k, 2], rows[k, 3], eps2)
-        out[k] = cost / path.shape[0]
+        out[k] = cost / path.shape[0] if path.shape[0] else np.inf
 
 
 @numba.njit(cache=True, nogil=True)
