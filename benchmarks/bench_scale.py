@@ -24,7 +24,12 @@ frames per second of the job; the peak resident memory of the driver, its JVM an
 workers. Then the *no-pruning loop*: ``wtsj_core.join_sequences`` (block-wise, as the core is
 used on its own) timed on ``--loop-pairs`` random pairs of the library, scaled to all pairs and to
 the machine's cores, and the job time divided by it. The same sampled pairs are compared with the
-job's connections (exactness spot check). With ``--queries``: the online index's load time and
+job's connections (exactness spot check). Then the *exact-work floor*, the core on exactly the pairs
+the run found connectable, and the job's *own work* outside Spark, part by part on as many forked
+processes as cores: that core, those pairs' families, writing their connections, the block
+pre-test of every pair, the core on the pairs the pre-test passes that do not connect, and parsing
+and summarizing every file. Job / floor and job / own work tell what is the engine's overhead and
+what is work any run of this design does. With ``--queries``: the online index's load time and
 the median, p90 and max of ``BlockIndex.query`` over the held-back recordings.
 
 Targets on 2 cores (defaults eps 0.25, l 60, delta 0.1, 120 fps): the job at most 0.25 x the
@@ -186,51 +191,115 @@ def no_pruning_loop(out, eps: float, l: int, delta: float, n_pairs: int, seed: i
 
 
 _FLOOR_WORK: dict = {}
+_PRE_TEST_CHUNK = 4096  # pairs per pre-test call, as a join task screens a chunk of its tile
+_WORK_PARTS = ("core", "families", "write", "pre-test", "rejected", "parse")
 
 
-def _floor_share(share: int) -> float:
-    # In a forked process: time the core on every ``cores``-th connectable pair; returns seconds.
-    # Per sequence, outside the clock as in a join task: float64 frames, summary, float32 copy.
-    from jobs.pipeline.prepared import prepare
-    from wtsj_core import join_trusted
+def _work_share(share: int) -> dict:
+    # In a forked process: this process's share of the job's own work, part by part (seconds);
+    # "core" over the connectable pairs is the exact-work floor.
+    import pyarrow as pa
+
+    from jobs.pipeline.ingest import load_sequence
+    from jobs.pipeline.tables import stats_columns
+    from jobs.pipeline.task_files import write_task_file
+    from wtsj_core import join_trusted, pair_transitions, score_and_time_scale, summarize
 
     work = _FLOOR_WORK
-    pairs, (eps, l, delta), cores = work["pairs"], work["params"], work["cores"]
-    mine = pairs[share::cores]
-    prepared = {s: prepare(s, work["features"][s], delta) for s in {s for pair in mine for s in pair}}
+    (eps, l, delta), cores, prepared = work["params"], work["cores"], work["prepared"]
+    seconds = dict.fromkeys(_WORK_PARTS, 0.0)
 
-    def join(a, b):
+    def timed(part, call, *args, **kwargs):
+        start = time.perf_counter()
+        result = call(*args, **kwargs)
+        seconds[part] += time.perf_counter() - start
+        return result
+
+    def join(a, b, blocks=None):
         (P, sP, P32), (Q, sQ, Q32) = prepared[a], prepared[b]
-        join_trusted(P, Q, sP, sQ, eps, l, frames32=(P32, Q32))
+        return join_trusted(P, Q, sP, sQ, eps, l, blocks=blocks, frames32=(P32, Q32))[0]
 
-    if mine:
-        join(*mine[0])  # compile outside the clock
-    start = time.perf_counter()
-    for a, b in mine:
-        join(a, b)
-    return time.perf_counter() - start
+    found = [(a, b, timed("core", join, a, b)) for a, b in work["pairs"][share::cores]]
+    for a, b, rows in found:
+        timed("families", pair_transitions, prepared[a][0], prepared[b][0], rows, eps, work["tolerance"])
+        timed("families", score_and_time_scale, rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
+    rows = work["connections"]
+    with tempfile.TemporaryDirectory(prefix="bench_write_") as folder:
+        timed("write", write_task_file, folder, rows.slice(share * -(-rows.num_rows // cores), -(-rows.num_rows // cores)),
+              stats_columns("connections"), None)
+    # Every pair of the library through the pre-test; the pairs it passes that do not connect
+    # through the core, from the blocks the pre-test kept, as in a join task.
+    bank, names, connectable = work["bank"], work["names"], work["connectable"]
+    a_all, b_all = np.triu_indices(len(names), 1)
+    rejected = 0
+    for at in range(share * _PRE_TEST_CHUNK, len(a_all), cores * _PRE_TEST_CHUNK):
+        a, b = a_all[at:at + _PRE_TEST_CHUNK], b_all[at:at + _PRE_TEST_CHUNK]
+        for x, y, blocks in zip(a, b, timed("pre-test", bank.candidates, a, b, eps, l)):
+            if blocks is not None and (names[x], names[y]) not in connectable:
+                timed("rejected", join, names[x], names[y], blocks)
+                rejected += 1
+    settings = work["ingest"]
+    for seq_id, path in work["files"][share::cores]:
+        row = timed("parse", load_sequence, seq_id, 1, "s", str(path), "bench", settings)
+        if row["features"] is not None:
+            stored = np.asarray(row["features"], dtype=np.float32).reshape(row["n_frames"], row["dim"])
+            timed("parse", summarize, stored, delta)
+    return seconds, rejected
 
 
-def exact_work_floor(out, eps: float, l: int, delta: float, cores: int) -> dict:
-    """The core over exactly the pairs the run found connectable, split over ``cores`` processes.
+def job_work(config, cores: int) -> dict:
+    """The job's own work outside Spark, split over ``cores`` forked processes, part by part.
+
+    Parts: the core on the pairs the run found connectable (the exact-work floor), their
+    families and representatives, writing the run's connections as Parquet, the block pre-test
+    of every pair of the library, the core on the pairs it passes that do not connect, and
+    parsing and summarizing every file.
 
     Returns
     -------
     dict
-        ``pairs``, ``per_pair`` (one thread, seconds) and ``seconds`` (the slowest process).
+        ``pairs`` (connectable), ``per_pair`` (the core on one thread, seconds), ``seconds`` (the
+        floor: the slowest process's core time), ``parts`` (each part's seconds, the mean over
+        the processes), ``total`` (the slowest process's sum), ``library_pairs``, ``rejected``.
     """
     import multiprocessing
 
-    from jobs.results import library_connections, read_features, resolve_run
+    from jobs.pipeline.ingest import library_files, load_sequence
+    from jobs.pipeline.join_pairs import CONNECTIONS_SCHEMA
+    from jobs.pipeline.prepared import prepare
+    from jobs.results import read_arrow, read_features, resolve_run, runs_filter
+    from wtsj_core import family_tolerance, join_trusted, pair_transitions
+    from wtsj_core.blockwise import BlockBank
 
-    conns = library_connections(out, resolve_run(out, eps, l, delta))
-    pairs = sorted({(r.seq_a, r.seq_b) for r in conns[["seq_a", "seq_b"]].itertuples(index=False)})
+    j = config.join
+    params = resolve_run(config.out, j.eps, j.l, j.delta)
+    connections = read_arrow(config.out, "connections", filters=runs_filter(params))
+    connections = connections.select(CONNECTIONS_SCHEMA.names).cast(CONNECTIONS_SCHEMA).combine_chunks()
+    pairs = sorted(set(zip(connections.column("seq_a").to_pylist(), connections.column("seq_b").to_pylist())))
     order = np.random.default_rng(0).permutation(len(pairs))  # even shares, whatever the pair order
-    pairs = [pairs[k] for k in order]
-    _FLOOR_WORK.update(features=read_features(out), pairs=pairs, params=(eps, l, delta), cores=cores)
+    features = read_features(config.out)
+    names = sorted(features)
+    prepared = {name: prepare(name, features[name], j.delta) for name in names}
+    bank = BlockBank([prepared[name][1] for name in names])
+    files = library_files(config.library)
+    # Every kernel loaded (compiled or from its cache) before the processes fork, outside the clock.
+    load_sequence(files[0][0], 1, "s", str(files[0][1]), "bench", config.ingest)
+    (P, sP, P32), (Q, sQ, Q32) = prepared[pairs[0][0]], prepared[pairs[0][1]]
+    join_trusted(P, Q, sP, sQ, j.eps, j.l, frames32=(P32, Q32))
+    join_trusted(P, Q, sP, sQ, j.eps, j.l, frames32=(P32, Q32), blocks=bank.candidates(
+        np.array([names.index(pairs[0][0])]), np.array([names.index(pairs[0][1])]), j.eps, j.l)[0])
+    pair_transitions(P, P, np.array([[0, 9, 0, 9], [1, 10, 1, 10]]), j.eps)  # the tie-break's kernels too
+    _FLOOR_WORK.update(params=(j.eps, j.l, j.delta), cores=cores, prepared=prepared,
+                       pairs=[pairs[k] for k in order], connectable=set(pairs), connections=connections,
+                       tolerance=family_tolerance(config.ingest.frame_rate), bank=bank, names=names,
+                       files=files, ingest=config.ingest)
     with multiprocessing.get_context("fork").Pool(cores) as pool:
-        shares = pool.map(_floor_share, range(cores))
-    return {"pairs": len(pairs), "per_pair": sum(shares) / max(1, len(pairs)), "seconds": max(shares)}
+        shares = pool.map(_work_share, range(cores))
+    parts = {part: sum(s[part] for s, _ in shares) / cores for part in _WORK_PARTS}
+    return {"pairs": len(pairs), "per_pair": sum(s["core"] for s, _ in shares) / max(1, len(pairs)),
+            "seconds": max(s["core"] for s, _ in shares), "parts": parts,
+            "total": max(sum(s.values()) for s, _ in shares), "library_pairs": len(names) * (len(names) - 1) // 2,
+            "rejected": sum(n for _, n in shares), "files": len(files)}
 
 
 def spot_check(out, params_l: int, loop: dict, eps: float, delta: float) -> int:
@@ -324,11 +393,25 @@ def main(argv=None) -> int:
               f"{loop['total_pairs']:,} pairs on {cores} cores ~ {loop['loop_seconds']:.0f} s")
         print(f"  job / no-pruning loop: {first['seconds']:.1f} / {loop['loop_seconds']:.1f} = "
               f"{first['seconds'] / loop['loop_seconds']:.2f} (target <= 0.25)")
-        floor = exact_work_floor(config.out, j.eps, j.l, j.delta, cores)
+        floor = job_work(config, cores)
         print(f"  exact-work floor: join_trusted on the {floor['pairs']:,} connectable pairs, "
               f"{floor['per_pair'] * 1000:.3f} ms per pair on one thread, {floor['seconds']:.1f} s on {cores} processes")
         print(f"  job / floor: {first['seconds']:.1f} / {floor['seconds']:.1f} = "
               f"{first['seconds'] / max(floor['seconds'], 1e-9):.2f} (target <= 1.25)")
+        parts, n_files = floor["parts"], floor["files"]
+        print(f"\n  the job's own work outside Spark, on {cores} processes (seconds, the mean of the processes):")
+        work_rows = [
+            (f"the core on the {floor['pairs']:,} connectable pairs (the floor)", parts["core"]),
+            ("their families and representatives", parts["families"]),
+            (f"writing their {first['summary'].connections:,} connections", parts["write"]),
+            (f"the pre-test of all {floor['library_pairs']:,} pairs", parts["pre-test"]),
+            (f"the core on the {floor['rejected']:,} pairs it passes that do not connect", parts["rejected"]),
+            (f"parsing and summarizing the {n_files:,} files", parts["parse"]),
+            ("in all (the slowest process)", floor["total"])]
+        print("\n".join("    " + line for line in format_table(
+            ("part", "seconds"), [(name, f"{value:.2f}") for name, value in work_rows]).splitlines()))
+        print(f"  own work / floor: {floor['total'] / max(floor['seconds'], 1e-9):.2f}; job / own work: "
+              f"{first['seconds']:.1f} / {floor['total']:.1f} = {first['seconds'] / max(floor['total'], 1e-9):.2f}")
         differ = spot_check(config.out, j.l, loop, j.eps, j.delta)
         print(f"  exactness: the job's connections of the {len(loop['pairs'])} timed pairs equal the core's: "
               f"{'yes' if not differ else f'NO, {differ} pairs differ'}")
@@ -341,7 +424,8 @@ def main(argv=None) -> int:
                 "sequences": first["summary"].sequences_total,
                 "stages": [vars(x) for x in s.stages], "loop_seconds": loop["loop_seconds"],
                 "per_pair": loop["per_pair"], "floor_seconds": floor["seconds"],
-                "floor_per_pair": floor["per_pair"], **{k: getattr(s, k) for k in (
+                "floor_per_pair": floor["per_pair"], "own_work_seconds": floor["total"],
+                "own_work_parts": floor["parts"], **{k: getattr(s, k) for k in (
                     "pairs_considered", "pairs_after_grid", "pairs_after_filter", "pairs_refined",
                     "connectable_pairs", "connections")}}, indent=1))
         return 1 if differ else 0
