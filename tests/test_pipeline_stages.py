@@ -19,6 +19,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from jobs.pipeline.ingest import ingest, ingest_files
 from jobs.pipeline.local_rows import local_arrow
@@ -89,6 +90,25 @@ def test_ingest_parses_good_files_exactly_and_turns_bad_files_into_error_rows(sp
             assert (r.status, r.features, r.n_frames, r.dim) == ("error", None, 0, 0)
     assert rows["walk_nan"].error == "walk_nan.npy: frame 7 is not finite"
     assert "02_09.amc" in rows["02_09"].error and "file ends mid-frame" in rows["02_09"].error
+
+
+def test_a_sequence_too_long_to_join_becomes_an_error_row_and_a_refused_query(tmp_path):
+    """At FRAME_LIMIT frames (2.4 h at 120 fps) ingest quarantines the file and a query refuses it;
+    one frame fewer passes that check (and meets the next: one feature instead of 30)."""
+    from jobs.pipeline.ingest import load_sequence
+    from jobs.serving.online import read_query_features
+    from wtsj_core.transitions import FRAME_LIMIT
+
+    for n in (FRAME_LIMIT, FRAME_LIMIT - 1):
+        np.save(tmp_path / f"long_{n}.npy", np.zeros((n, 1), dtype=np.float32))
+    row = load_sequence("long", 1, "long", str(tmp_path / f"long_{FRAME_LIMIT}.npy"), "r1")
+    assert (row["status"], row["features"], row["n_frames"]) == ("error", None, 0)
+    assert row["error"] == f"long_{FRAME_LIMIT}.npy: {FRAME_LIMIT:,} frames, more than the {FRAME_LIMIT - 1:,} a sequence may have"
+    shorter = load_sequence("long", 1, "long", str(tmp_path / f"long_{FRAME_LIMIT - 1}.npy"), "r1")
+    assert shorter["status"] == "error" and "1 features per frame" in shorter["error"]
+    with pytest.raises(ValueError, match="more than the"):
+        read_query_features(tmp_path / f"long_{FRAME_LIMIT}.npy", npy=True)
+    assert len(read_query_features(tmp_path / f"long_{FRAME_LIMIT - 1}.npy", npy=True)[0]) == FRAME_LIMIT - 1
 
 
 def test_ingest_tasks_write_the_rows_spark_parses_and_the_blocks_of_the_stored_features(spark, tmp_path):

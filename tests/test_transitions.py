@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from wtsj_core import l_eps_join
-from wtsj_core.transitions import (best_cut, best_path, connection_families, family_representatives,
+from wtsj_core.transitions import (FRAME_LIMIT, best_cut, best_path, connection_families, family_representatives,
                                    pair_transitions)
 
 from .naive import (naive_best_cut, naive_best_path, naive_best_path_cost, naive_families, naive_matching_matrix,
@@ -180,8 +180,8 @@ def test_streaks_exactly_the_tolerance_apart_link_and_one_frame_more_do_not(stre
 
 
 def test_a_tolerance_is_a_whole_number_of_frames():
-    for bad in (-1, 1.5, True):
-        with pytest.raises(ValueError, match="tolerance"):
+    for bad in (-1, 1.5, True, float("nan"), float("inf"), "30"):
+        with pytest.raises(ValueError, match="tolerance must be a whole number"):
             connection_families([(0, 5, 0, 5)], bad)
 
 
@@ -266,3 +266,42 @@ def test_tied_rows_without_a_matching_path_rank_after_those_with_one():
     assert families.tolist() == naive_families(rows, 30) == [0, 0, 0]
     assert chosen.tolist() == naive_representatives(
         rows, families.tolist(), lambda k: reference[k][1] / max(1, len(reference[k][0]))) == [False, False, True]
+
+
+@st.composite
+def far_out_rows(draw):
+    """Connections near the frame limit, some spanning almost all of it: the line tests' products
+    are then at their largest."""
+    top = FRAME_LIMIT - 1
+    rows = []
+    for _ in range(draw(st.integers(1, 8))):
+        p0 = draw(st.one_of(st.integers(0, 64), st.integers(top - 4096, top)))
+        q0 = draw(st.one_of(st.integers(0, 64), st.integers(top - 4096, top)))
+        rows.append((p0, draw(st.integers(p0, top)), q0, draw(st.integers(q0, top))))
+    return rows
+
+
+@given(far_out_rows(), st.sampled_from([0, 1, 30, 4096, FRAME_LIMIT - 1, FRAME_LIMIT, 2**40, 10**30]))
+def test_families_near_the_frame_limit_and_with_huge_tolerances_are_the_exact_rules(rows, tolerance):
+    # The reference decides the rule in exact fractions, so an integer overflow in the kernel's
+    # line tests would show as another partition.
+    assert connection_families(rows, tolerance).tolist() == naive_families(rows, tolerance)
+
+
+@pytest.mark.parametrize("rows, message", [
+    ([[0.5, 9, 0, 9]], "whole frame numbers"),
+    ([[np.nan, 9, 0, 9]], "whole frame numbers"),
+    ([["0", 9, 0, 9]], "whole frame numbers"),
+    ([[-1, 9, 0, 9]], "0 <= start <= end"),
+    ([[9, 0, 0, 9]], "0 <= start <= end"),
+    ([[0, 9, 0, FRAME_LIMIT]], "0 <= start <= end"),
+    ([[0, 9, 0]], "shape"),
+    (np.zeros((2, 2, 4)), "shape"),
+])
+def test_rows_that_are_not_connections_are_refused(rows, message):
+    P = np.zeros((20, 2))
+    with pytest.raises(ValueError, match=message):
+        connection_families(rows)
+    with pytest.raises(ValueError, match=message):
+        pair_transitions(P, P, rows, 0.1)
+

@@ -25,6 +25,9 @@ poses are closest: where a splice should switch from P to Q.
 """
 from __future__ import annotations
 
+import math
+import numbers
+
 import numba
 import numpy as np
 
@@ -190,7 +193,8 @@ def connection_families(rows, tolerance: int | None = None) -> np.ndarray:
     Parameters
     ----------
     rows : array_like
-        ``(k, 4)`` ``(p_start, p_end, q_start, q_end)``, 0-based inclusive.
+        ``(k, 4)`` ``(p_start, p_end, q_start, q_end)``, 0-based inclusive: whole numbers with
+        ``0 <= start <= end <`` :data:`FRAME_LIMIT`.
     tolerance : int, optional
         Frames two linked connections' lines may be apart (default: :func:`family_tolerance` at
         120 fps, 30 frames).
@@ -199,17 +203,69 @@ def connection_families(rows, tolerance: int | None = None) -> np.ndarray:
     -------
     numpy.ndarray
         ``(k,)`` int64 family ids, 0 for the family of ``rows[0]``, then in order of first member.
+
+    Raises
+    ------
+    ValueError
+        Rows that are not such connections, or a tolerance that is not a whole number >= 0.
     """
-    rows = np.ascontiguousarray(np.asarray(rows, dtype=np.int64).reshape(-1, 4))
-    return _numbered(_family_roots(rows, _checked_tolerance(tolerance)))
+    return _numbered(_family_roots(_checked_rows(rows), _checked_tolerance(tolerance)))
+
+
+FRAME_LIMIT = 2**20  # connections' frames lie below it: the line tests' integer products then fit in int64
+
+
+def check_frame_count(n_frames: int, name: str) -> None:
+    """Refuse a sequence too long for its connections' families: ``FRAME_LIMIT`` frames or more.
+
+    Parameters
+    ----------
+    n_frames : int
+        The sequence's frames at the library rate.
+    name : str
+        Named in the error.
+
+    Raises
+    ------
+    ValueError
+        If ``n_frames >= FRAME_LIMIT`` (2.4 hours at 120 fps).
+    """
+    if n_frames >= FRAME_LIMIT:
+        raise ValueError(f"{name}: {n_frames:,} frames, more than the {FRAME_LIMIT - 1:,} a sequence may have")
+
+
+def _checked_rows(rows) -> np.ndarray:
+    # (k, 4) C-contiguous int64 connections, or a ValueError: whole numbers, start <= end, every
+    # frame in 0 .. FRAME_LIMIT - 1.
+    given = np.asarray(rows)
+    if given.size and given.dtype.kind not in "iu":
+        if given.dtype.kind != "f" or not np.all(np.isfinite(given)) or not np.all(given == np.round(given)):
+            raise ValueError("connections must be whole frame numbers (p_start, p_end, q_start, q_end)")
+    if not (given.size == 0 or (given.ndim == 2 and given.shape[1] == 4) or given.shape == (4,)):
+        raise ValueError(f"connections must be (k, 4) rows (p_start, p_end, q_start, q_end), got shape {given.shape}")
+    checked = np.ascontiguousarray(given.reshape(-1, 4), dtype=np.int64)
+    if not _rows_within(checked, FRAME_LIMIT):
+        raise ValueError(f"every connection needs 0 <= start <= end < {FRAME_LIMIT} in both sequences")
+    return checked
+
+
+@numba.njit(cache=True, nogil=True)
+def _rows_within(rows, limit):
+    for t in range(rows.shape[0]):
+        if not (0 <= rows[t, 0] <= rows[t, 1] < limit and 0 <= rows[t, 2] <= rows[t, 3] < limit):
+            return False
+    return True
 
 
 def _checked_tolerance(tolerance) -> int:
+    # Lines of connections below FRAME_LIMIT are never more than FRAME_LIMIT apart, so a larger
+    # tolerance links the same rows as FRAME_LIMIT does.
     if tolerance is None:
         return family_tolerance(120.0)
-    if isinstance(tolerance, bool) or int(tolerance) != tolerance or tolerance < 0:
+    if (isinstance(tolerance, bool) or not isinstance(tolerance, numbers.Real) or not math.isfinite(tolerance)
+            or tolerance != int(tolerance) or tolerance < 0):
         raise ValueError(f"tolerance must be a whole number of frames >= 0, got {tolerance!r}")
-    return int(tolerance)
+    return min(int(tolerance), FRAME_LIMIT)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -278,7 +334,8 @@ def pair_transitions(P, Q, rows, eps: float, tolerance: int | None = None) -> tu
     P, Q : numpy.ndarray
         The pair's frames (rows = P).
     rows : array_like
-        ``(k, 4)`` its maximal connections, inside the sequences.
+        ``(k, 4)`` its maximal connections, inside the sequences (as in
+        :func:`connection_families`).
     eps : float
         The matching threshold they were found with.
     tolerance : int, optional
@@ -291,8 +348,14 @@ def pair_transitions(P, Q, rows, eps: float, tolerance: int | None = None) -> tu
         :func:`family_representatives` (with every best path's mean cost) give them. The best
         path is computed only for the members that tie for their family's longest, so it costs
         nothing where a family has one longest member.
+
+    Raises
+    ------
+    ValueError
+        Rows or a tolerance :func:`connection_families` refuses, bad frames or ``eps``, or a
+        tied connection outside the sequences.
     """
-    rows = np.ascontiguousarray(np.asarray(rows, dtype=np.int64).reshape(-1, 4))
+    rows = _checked_rows(rows)
     families = _numbered(_family_roots(rows, _checked_tolerance(tolerance)))
     n_families = int(families.max()) + 1 if len(families) else 0
     top, tied = _longest_members(rows, families, n_families)

@@ -183,6 +183,7 @@ def _load_object_sequence(seq_id, version, subject, source, run_id, settings) ->
 def _parse_sequence(seq_id, version, subject, source, run_id, settings, files, identity, local=None,
                     failure=None) -> dict:
     from wtsj_core.mocap import MocapParseError, load_recording
+    from wtsj_core.transitions import check_frame_count
 
     own, *others = identity
     read = list(files) if local is None else local
@@ -201,6 +202,7 @@ def _parse_sequence(seq_id, version, subject, source, run_id, settings, files, i
                 joint_map=dict(settings.joint_map), up=settings.up)
         if len(features) == 0:
             raise ValueError("no frames")
+        check_frame_count(len(features), Path(source).name)
     except (MocapParseError, ValueError, OSError) as exc:
         return _error_row(row, str(exc))
     except Exception as exc:  # anything else is still this file's problem, not the job's

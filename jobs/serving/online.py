@@ -390,10 +390,13 @@ def read_query_features(path, asf=None, npy: bool = False, *, frame_rate: float 
     Raises
     ------
     ValueError
-        Malformed file (:class:`wtsj_core.mocap.MocapParseError` for motion files).
+        Malformed file (:class:`wtsj_core.mocap.MocapParseError` for motion files), or one too
+        long to join (:func:`wtsj_core.transitions.check_frame_count`).
     OSError
         Missing file.
     """
+    from wtsj_core.transitions import check_frame_count
+
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no such file: {path}")
@@ -401,7 +404,10 @@ def read_query_features(path, asf=None, npy: bool = False, *, frame_rate: float 
         from wtsj_core.feature_file import read_feature_file
 
         features = read_feature_file(path)
+        check_frame_count(len(features), path.name)
         return features, None, len(features)
     from wtsj_core.mocap import load_recording
 
-    return tuple(load_recording(path, asf, frame_rate=frame_rate, joint_map=joint_map))
+    features, source_rate, source_frames = load_recording(path, asf, frame_rate=frame_rate, joint_map=joint_map)
+    check_frame_count(len(features), path.name)
+    return features, source_rate, source_frames
