@@ -6,12 +6,14 @@ import itertools
 import numpy as np
 import pytest
 import pyarrow.parquet as pq
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pyspark.sql import Row
 
 from jobs.pipeline.grid_join import SEQUENCE_CELLS
 from jobs.pipeline.join_pairs import join_tiles
-from jobs.pipeline.tiles import group_of, tile_groups
+from jobs.pipeline.tiles import group_of, partition_keys, spark_hash_long, tile_groups
 from jobs.results_folder.schemas import SEQUENCES, column_names
 from jobs.pipeline.tables import append
 
@@ -28,6 +30,27 @@ def sequences_rows(features: dict) -> list[tuple]:
                   "features": f.reshape(-1).tolist(), "status": "ok", "run_id": "r0"}
         rows.append(tuple(values.get(c) for c in column_names(SEQUENCES)))
     return rows
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.integers(-2**63, 2**63 - 1), min_size=1, max_size=200))
+def test_the_long_hash_is_sparks(spark, values):
+    from pyspark.sql import functions as F
+
+    values += [0, -1, 1, 2**31 - 1, -2**31, 2**32, 2**63 - 1, -2**63]
+    rows = spark.createDataFrame([(v,) for v in values], "v long").select("v", F.hash("v").alias("h")).collect()
+    assert [(r.v, r.h) for r in rows] == [(v, spark_hash_long(v)) for v in values]
+
+
+@pytest.mark.parametrize("n", [1, 2, 9, 16, 25, 49])
+def test_each_partition_key_lands_in_its_partition(spark, n):
+    from pyspark.sql import functions as F
+
+    keys = partition_keys(n)
+    assert len(set(keys)) == n
+    df = spark.createDataFrame([(t, key) for t, key in enumerate(keys)], "t int, key long").repartition(n, "key")
+    landed = {r.t: r.p for r in df.select("t", F.spark_partition_id().alias("p")).collect()}
+    assert landed == {t: t for t in range(n)}
 
 
 @pytest.mark.parametrize("reorder", [False, True])

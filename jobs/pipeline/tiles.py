@@ -149,30 +149,73 @@ def _tile_products(grp: np.ndarray, n: np.ndarray, g: int) -> np.ndarray:
     return cost
 
 
-def partition_keys(spark, n: int) -> list[int]:
-    """For each partition t < n, a long key that ``repartition(n, key)`` sends to partition t.
+_MASK32 = 0xFFFFFFFF
+
+
+def _rotl32(x: int, r: int) -> int:
+    return ((x << r) | (x >> (32 - r))) & _MASK32
+
+
+def _mix_k1(k1: int) -> int:
+    k1 = (k1 * 0xCC9E2D51) & _MASK32
+    return (_rotl32(k1, 15) * 0x1B873593) & _MASK32
+
+
+def _mix_h1(h1: int, k1: int) -> int:
+    return (_rotl32(h1 ^ k1, 13) * 5 + 0xE6546B64) & _MASK32
+
+
+def spark_hash_long(value: int, seed: int = 42) -> int:
+    """Spark's hash of a long (``F.hash`` of a ``LongType`` value, and hash partitioning's).
+
+    Murmur3 x86 32-bit over the value's two 32-bit halves, low half first, as Spark's
+    ``Murmur3_x86_32.hashLong`` computes it.
 
     Parameters
     ----------
-    spark : pyspark.sql.SparkSession
+    value : int
+        A 64-bit signed integer.
+    seed : int
+        Spark's seed for ``hash`` and for partitioning is 42.
+
+    Returns
+    -------
+    int
+        The signed 32-bit hash.
+    """
+    bits = value & 0xFFFFFFFFFFFFFFFF
+    h1 = _mix_h1(seed & _MASK32, _mix_k1(bits & _MASK32))
+    h1 = _mix_h1(h1, _mix_k1(bits >> 32)) ^ 8  # fmix, with the input's length in bytes
+    h1 ^= h1 >> 16
+    h1 = (h1 * 0x85EBCA6B) & _MASK32
+    h1 ^= h1 >> 13
+    h1 = (h1 * 0xC2B2AE35) & _MASK32
+    h1 ^= h1 >> 16
+    return h1 - (1 << 32) if h1 >= 1 << 31 else h1
+
+
+def partition_keys(n: int) -> list[int]:
+    """For each partition t < n, a long key that ``repartition(n, key)`` sends to partition t.
+
+    Spark's hash partitioning sends a row to ``pmod(hash(key), n)``, ``hash`` being
+    :func:`spark_hash_long` for a long key; the smallest non-negative key of each partition is
+    taken.
+
+    Parameters
+    ----------
     n : int
-        Partitions.
+        Partitions, ``>= 1``.
 
     Returns
     -------
     list of int
         ``keys[t]`` hashes to partition t.
     """
-    from pyspark.sql import functions as F
-
-    # Spark's hash partitioning sends a row to pmod(hash(key), n), hash being F.hash (Murmur3,
-    # seed 42); ask Spark for the hash of the first few thousand longs rather than copy it.
     keys: dict[int, int] = {}
-    start, stop = 0, 64 * n
+    key = 0
     while len(keys) < n:
-        for r in spark.range(start, stop).select("id", F.pmod(F.hash("id"), F.lit(n)).alias("p")).collect():
-            keys.setdefault(r.p, r.id)
-        start, stop = stop, 2 * stop
+        keys.setdefault(spark_hash_long(key) % n, key)  # Python's % is Spark's pmod
+        key += 1
     return [keys[t] for t in range(n)]
 
 
@@ -210,7 +253,7 @@ def tile_sequences(seq_df, groups: int, order=None):
     tiles = F.array_distinct(F.concat(F.transform(others, lambda c: (grp * g + c).cast("int")),
                                       F.transform(others, lambda c: (c * g + grp).cast("int"))))
     partition_of = {tile: p for p, tile in enumerate(order)}
-    by_partition = partition_keys(seq_df.sparkSession, g * g)
+    by_partition = partition_keys(g * g)
     keys = F.array(*[F.lit(by_partition[partition_of[t]]) for t in range(g * g)])
     exploded = seq_df.withColumn("grp", grp.cast("int")).withColumn("tile", F.explode(tiles))
     return exploded.repartition(g * g, F.element_at(keys, F.col("tile") + 1).cast("long"))
