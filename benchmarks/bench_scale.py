@@ -190,14 +190,15 @@ def no_pruning_loop(out, eps: float, l: int, delta: float, n_pairs: int, seed: i
             "connectable_share": float(np.mean([bool(v) for v in found.values()]))}
 
 
-_FLOOR_WORK: dict = {}
+_JOB_WORK: dict = {}
 _PRE_TEST_CHUNK = 4096  # pairs per pre-test call, as a join task screens a chunk of its tile
 _WORK_PARTS = ("core", "families", "write", "pre-test", "rejected", "parse")
 
 
-def _work_share(share: int) -> dict:
-    # In a forked process: this process's share of the job's own work, part by part (seconds);
-    # "core" over the connectable pairs is the exact-work floor.
+def _work_share(share: int) -> tuple[dict, int]:
+    # In a forked process: this process's share of the job's own work, part by part (seconds),
+    # and how many of its pairs passed the pre-test without connecting. "core" over the
+    # connectable pairs is the exact-work floor.
     import pyarrow as pa
 
     from jobs.pipeline.ingest import load_sequence
@@ -205,7 +206,7 @@ def _work_share(share: int) -> dict:
     from jobs.pipeline.task_files import write_task_file
     from wtsj_core import join_trusted, pair_transitions, score_and_time_scale, summarize
 
-    work = _FLOOR_WORK
+    work = _JOB_WORK
     (eps, l, delta), cores, prepared = work["params"], work["cores"], work["prepared"]
     seconds = dict.fromkeys(_WORK_PARTS, 0.0)
 
@@ -224,9 +225,9 @@ def _work_share(share: int) -> dict:
         timed("families", pair_transitions, prepared[a][0], prepared[b][0], rows, eps, work["tolerance"])
         timed("families", score_and_time_scale, rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
     rows = work["connections"]
+    size = -(-rows.num_rows // cores)
     with tempfile.TemporaryDirectory(prefix="bench_write_") as folder:
-        timed("write", write_task_file, folder, rows.slice(share * -(-rows.num_rows // cores), -(-rows.num_rows // cores)),
-              stats_columns("connections"), None)
+        timed("write", write_task_file, folder, rows.slice(share * size, size), stats_columns("connections"), None)
     # Every pair of the library through the pre-test; the pairs it passes that do not connect
     # through the core, from the blocks the pre-test kept, as in a join task.
     bank, names, connectable = work["bank"], work["names"], work["connectable"]
@@ -260,7 +261,8 @@ def job_work(config, cores: int) -> dict:
     dict
         ``pairs`` (connectable), ``per_pair`` (the core on one thread, seconds), ``seconds`` (the
         floor: the slowest process's core time), ``parts`` (each part's seconds, the mean over
-        the processes), ``total`` (the slowest process's sum), ``library_pairs``, ``rejected``.
+        the processes), ``total`` (the slowest process's sum), ``library_pairs``, ``rejected``
+        (pairs that pass the pre-test and do not connect) and ``files``.
     """
     import multiprocessing
 
@@ -283,13 +285,15 @@ def job_work(config, cores: int) -> dict:
     bank = BlockBank([prepared[name][1] for name in names])
     files = library_files(config.library)
     # Every kernel loaded (compiled or from its cache) before the processes fork, outside the clock.
-    load_sequence(files[0][0], 1, "s", str(files[0][1]), "bench", config.ingest)
-    (P, sP, P32), (Q, sQ, Q32) = prepared[pairs[0][0]], prepared[pairs[0][1]]
-    join_trusted(P, Q, sP, sQ, j.eps, j.l, frames32=(P32, Q32))
-    join_trusted(P, Q, sP, sQ, j.eps, j.l, frames32=(P32, Q32), blocks=bank.candidates(
-        np.array([names.index(pairs[0][0])]), np.array([names.index(pairs[0][1])]), j.eps, j.l)[0])
-    pair_transitions(P, P, np.array([[0, 9, 0, 9], [1, 10, 1, 10]]), j.eps)  # the tie-break's kernels too
-    _FLOOR_WORK.update(params=(j.eps, j.l, j.delta), cores=cores, prepared=prepared,
+    if files:
+        load_sequence(files[0][0], 1, "s", str(files[0][1]), "bench", config.ingest)
+    if pairs:
+        (P, sP, P32), (Q, sQ, Q32) = prepared[pairs[0][0]], prepared[pairs[0][1]]
+        join_trusted(P, Q, sP, sQ, j.eps, j.l, frames32=(P32, Q32))
+        join_trusted(P, Q, sP, sQ, j.eps, j.l, frames32=(P32, Q32), blocks=bank.candidates(
+            np.array([names.index(pairs[0][0])]), np.array([names.index(pairs[0][1])]), j.eps, j.l)[0])
+        pair_transitions(P, P, np.array([[0, 9, 0, 9], [1, 10, 1, 10]]), j.eps)  # the tie-break's kernels too
+    _JOB_WORK.update(params=(j.eps, j.l, j.delta), cores=cores, prepared=prepared,
                        pairs=[pairs[k] for k in order], connectable=set(pairs), connections=connections,
                        tolerance=family_tolerance(config.ingest.frame_rate), bank=bank, names=names,
                        files=files, ingest=config.ingest)

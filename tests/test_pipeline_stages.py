@@ -103,7 +103,8 @@ def test_a_sequence_too_long_to_join_becomes_an_error_row_and_a_refused_query(tm
         np.save(tmp_path / f"long_{n}.npy", np.zeros((n, 1), dtype=np.float32))
     row = load_sequence("long", 1, "long", str(tmp_path / f"long_{FRAME_LIMIT}.npy"), "r1")
     assert (row["status"], row["features"], row["n_frames"]) == ("error", None, 0)
-    assert row["error"] == f"long_{FRAME_LIMIT}.npy: {FRAME_LIMIT:,} frames, more than the {FRAME_LIMIT - 1:,} a sequence may have"
+    assert row["error"] == (f"long_{FRAME_LIMIT}.npy: {FRAME_LIMIT:,} frames, "
+                            f"more than the {FRAME_LIMIT - 1:,} a sequence may have")
     shorter = load_sequence("long", 1, "long", str(tmp_path / f"long_{FRAME_LIMIT - 1}.npy"), "r1")
     assert shorter["status"] == "error" and "1 features per frame" in shorter["error"]
     with pytest.raises(ValueError, match="more than the"):

@@ -112,7 +112,7 @@ def _family_roots(rows, tolerance):
         column_start[c + 1] += column_start[c]
     by_q = np.empty(k, dtype=np.int64)  # positions, each column's sorted by q_start
     q_of = np.empty(k, dtype=np.int64)
-    p0_of = np.empty(k, dtype=np.int64)  # p_start, p_end, q_end in that order: read in sequence below
+    p0_of = np.empty(k, dtype=np.int64)  # p_start, p_end, q_end of the rows in by_q order: read in sequence
     p1_of = np.empty(k, dtype=np.int64)
     q1_of = np.empty(k, dtype=np.int64)
     for c in range(n_columns):
