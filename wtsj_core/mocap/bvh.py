@@ -113,7 +113,7 @@ def read_bvh_joint_names(path: str | PathLike[str]) -> tuple[str, ...]:
             lines.append(line)
             if _words(line)[:1] == ["MOTION"]:
                 break
-    joints, _ = _HierarchyParser(path, lines).parse()
+    joints, _ = _HierarchyParser(path, lines, _motion_line(lines)).parse()
     return tuple(joint.name for joint in joints)
 
 
@@ -137,7 +137,7 @@ def _rig_of(path, lines: list[str]) -> tuple["BvhRig", int]:
     found = _RIGS.get(key) if key is not None else None
     if found is not None:
         return found
-    parser = _HierarchyParser(path, lines)
+    parser = _HierarchyParser(path, lines, motion_line)
     joints, motion_line = parser.parse()
     for joint in joints:
         joint.offset.flags.writeable = False
@@ -300,9 +300,10 @@ class BvhRig:
 class _HierarchyParser:
     """Recursive-descent parser of the HIERARCHY section over (line, token) pairs."""
 
-    def __init__(self, path, lines: list[str]) -> None:
+    def __init__(self, path, lines: list[str], motion_line: int | None) -> None:
+        # motion_line: _motion_line(lines), which the caller has already found.
         self.path = path
-        self.motion_line = _motion_line(lines)
+        self.motion_line = motion_line
         header = lines if self.motion_line is None else lines[: self.motion_line - 1]
         self.tokens: list[tuple[int, str]] = [(number, word) for number, line in enumerate(header, start=1)
                                               for word in _words(line)]
