@@ -203,7 +203,7 @@ def raw_features(motion: Motion, *, joint_map: Mapping[str, str] | None = None,
         elif family == "angle":
             out[:, columns] = _angles_deg(p[1] - p[0], p[3] - p[2])
         else:
-            normal = np.stack([np.broadcast_to(directions[name], stacked[:, 0].shape) for name in normals], axis=1)
+            normal = np.stack([directions[name] for name in normals], axis=1)  # each (n_frames, 3)
             out[:, columns] = _dots(p[0] - p[1], normal) / unit
     return out
 
